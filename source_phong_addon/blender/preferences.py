@@ -1,0 +1,41 @@
+"""Add-on preferences: where to look for game content, default profile and mode."""
+
+from __future__ import annotations
+
+import bpy
+
+PROFILES = (
+    ("sdk2013-mp", "SDK 2013 MP", "Team Fortress 2 lineage (PC, DX 9.5, ps_2_b, HDR)"),
+    ("sdk2013-sp", "SDK 2013 SP", "Half-Life 2 lineage (PC, DX 9.5, ps_2_b, HDR)"),
+)
+MODES = (
+    ("SOURCE", "Source-exact", "The node group evaluates the engine's lighting itself"),
+    ("BLENDER", "Blender-lit", "Blender BSDFs fitted to the engine's lobe"),
+)
+
+
+def addon_key() -> str:
+    """The preferences key: the extension's package (bl_ext.<repo>.source_phong) or plain name."""
+    return __package__.rsplit(".", 2)[0]
+
+
+class SourcePhongPreferences(bpy.types.AddonPreferences):
+    bl_idname = __package__.rsplit(".", 2)[0]
+
+    game_paths: bpy.props.StringProperty(
+        name="Game folders",
+        description="Game folders, gameinfo.txt files or *_dir.vpk archives, separated by ';'",
+        default="",
+    )
+    profile: bpy.props.EnumProperty(name="Default profile", items=PROFILES, default="sdk2013-mp")
+    mode: bpy.props.EnumProperty(name="Default mode", items=MODES, default="SOURCE")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "game_paths")
+        row = layout.row()
+        row.prop(self, "profile")
+        row.prop(self, "mode")
+
+
+CLASSES = [SourcePhongPreferences]

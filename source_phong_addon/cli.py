@@ -1,0 +1,78 @@
+"""Headless command line: ``source-phong <command>`` and ``python -m source_phong_addon``.
+
+Each subcommand lives in ``source_phong_addon/commands/<name>.py`` and provides
+``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
+Exit codes: 0 ok, 1 failed, 2 bad usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+# In the order the pipeline runs; a command whose module does not exist yet is not offered.
+COMMANDS = ("inspect", "reference", "render", "compare", "report", "import")
+
+
+class UsageError(Exception):
+    """Bad command-line usage discovered after parsing (exit code 2)."""
+
+
+def _command_module(name: str):
+    try:
+        return importlib.import_module(f"{__package__}.commands.{name.replace('-', '_')}_cmd")
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.endswith(f"{name}_cmd"):
+            return None
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="source-phong",
+        description="Valve Source Phong materials for Blender: inspect, model, render, compare.",
+    )
+    parser.add_argument("--version", action="version", version=f"source-phong {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        module = _command_module(name)
+        if module is None:
+            continue
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def emit(args: argparse.Namespace, payload: object, text: str) -> None:
+    """Print ``payload`` as JSON with --json, else the human-readable ``text``."""
+    if getattr(args, "json", False):
+        json.dump(payload, sys.stdout, indent=2, sort_keys=False, default=str)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args._run(args))
+    except UsageError as exc:
+        parser.exit(EXIT_USAGE, f"source-phong {args.command}: error: {exc}\n")
+    return EXIT_FAILED  # pragma: no cover - parser.exit raises
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

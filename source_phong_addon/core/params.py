@@ -1,0 +1,130 @@
+"""The resolved, immutable material: what the engine's skin shader will actually use.
+
+``SourceMaterial`` is the one value that flows from ingestion to the model, the node compiler
+and ``inspect``. Every field holds the *engine-effective* value (spec §1, §7 "constants resolved
+on the CPU"), never a raw VMT string. Resolution itself lives in ``core/resolve.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal
+
+Vec3 = tuple[float, float, float]
+
+ColourSpace = Literal["sRGB", "raw"]
+# spec §2.14: base is sRGB; bump, exponent, warps and masks are raw data.
+TextureRole = Literal[
+    "base", "bump", "exponent", "lightwarp", "phongwarp", "envmap", "selfillummask", "detail"
+]
+ROLE_COLOUR_SPACE: Mapping[str, ColourSpace] = MappingProxyType(
+    {
+        "base": "sRGB",
+        "bump": "raw",
+        "exponent": "raw",
+        "lightwarp": "raw",
+        "phongwarp": "raw",
+        "envmap": "sRGB",
+        "selfillummask": "raw",
+        "detail": "sRGB",
+    }
+)
+
+
+@dataclass(frozen=True)
+class Param:
+    """One effective VMT parameter after evaluation, with where its value came from."""
+
+    value: float | tuple[float, ...] | str
+    source: str  # e.g. "materials/x.vmt:12" or "materials/x.vmt:12 (>=dx90 block)" or "default"
+
+
+@dataclass(frozen=True)
+class TextureSlot:
+    """A texture the shader binds: engine path (normalised: lower case, '/', no '.vtf')."""
+
+    role: TextureRole
+    path: str
+    colour_space: ColourSpace
+
+
+@dataclass(frozen=True)
+class Exponent:
+    """spec §2.5: how the Phong exponent k is chosen."""
+
+    source: Literal["constant", "texture", "factor", "fastpath"]
+    value: float  # constant: $phongexponent (>0); fastpath: max(c, 0); texture: 150 (no texture) or nan
+    factor: float = 0.0  # $phongexponentfactor (MP only); 0 = off
+
+
+@dataclass(frozen=True)
+class Rim:
+    """spec §2.10: rim light constants (all default when rim is off)."""
+
+    enabled: bool = False
+    exponent: float = 4.0  # max($rimlightexponent, 1)
+    boost: float = 1.0  # scales only the ambient-cube part
+    mask: float = 0.0  # rimMaskCtl: lerp factor toward exponent-texture alpha; 0 = off
+
+
+@dataclass(frozen=True)
+class EnvMap:
+    """spec §2.11 (skin path): envmap constants."""
+
+    tint: Vec3 = (1.0, 1.0, 1.0)
+    fresnel: float = 0.0  # $envmapfresnel
+    normalmap_alpha_mask: bool = False  # $normalmapalphaenvmapmask
+    scale: float = 1.0  # ENV_MAP_SCALE of the profile (spec §2.12)
+
+
+@dataclass(frozen=True)
+class SelfIllum:
+    """spec §2.9."""
+
+    tint: Vec3 = (1.0, 1.0, 1.0)
+    fresnel: bool = False
+    fresnel_min_max_exp: Vec3 = (0.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class SourceMaterial:
+    """Engine-effective parameters of one material for one profile (spec §7 constants)."""
+
+    path: str  # the VMT it came from (as given)
+    shader: str  # lower case, e.g. "vertexlitgeneric"
+    profile: str  # e.g. "sdk2013-mp"
+    phong: bool  # the skin (Phong) path runs: $phong and the WantsSkinShader gate (spec §0)
+    fastpath: bool = False  # FASTPATH_NOBUMP (spec §1.2)
+    exponent: Exponent = Exponent("texture", 150.0)
+    boost: float = 1.0
+    fresnel_ranges: Vec3 = (0.0, 0.5, 1.0)
+    tint: Vec3 | None = (1.0, 1.0, 1.0)  # None: albedo tint lerp(1, base, e.g) (spec §2.6)
+    basemap_alpha_phong_mask: bool = False  # bamask: mask = base alpha, normal flat
+    invert_phong_mask: bool = False  # inverts only the envmap mask (spec §5)
+    half_lambert: bool = True  # forced on in SDK 2013; profiles of later branches may turn it off
+    luminance_phong_mask: float = 0.0  # later branches only (spec §6); 0 in SDK 2013
+    rim: Rim = Rim()
+    envmap: EnvMap | None = None  # None: no CUBEMAP combo
+    selfillum: SelfIllum | None = None  # None: no SELFILLUM combo
+    blend_tint_by_base_alpha: bool = False
+    blend_tint_color_over_base: float = 0.0
+    color: Vec3 = (1.0, 1.0, 1.0)  # M.rgb = gamma table of $color * $color2 (linear)
+    alpha: float = 1.0  # M.a = clamp($alpha, 0, 1)
+    alpha_test: bool = False
+    translucent: bool = False
+    textures: Mapping[str, TextureSlot] = field(default_factory=lambda: MappingProxyType({}))
+    params: Mapping[str, Param] = field(default_factory=lambda: MappingProxyType({}))
+    warnings: tuple[str, ...] = ()
+    unsupported: tuple[str, ...] = ()
+
+    def has(self, role: str) -> bool:
+        return role in self.textures
+
+    @property
+    def mask_source(self) -> str:
+        """Where the Phong mask comes from (spec §2.2)."""
+        if self.fastpath or self.basemap_alpha_phong_mask:
+            return "base_alpha"
+        return "bump_alpha" if self.has("bump") else "flat_bump_alpha"
