@@ -24,12 +24,16 @@ def test_package_never_imports_itself_by_absolute_name():
                 mods = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 mods = [node.module]
-            offenders += [f"{path.relative_to(REPO)}:{node.lineno}" for m in mods if m.split(".")[0] == "source_phong_addon"]
+            offenders += [
+                f"{path.relative_to(REPO)}:{node.lineno}" for m in mods if m.split(".")[0] == "source_phong_addon"
+            ]
     assert offenders == []
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "source_phong_addon", *args], capture_output=True, text=True, cwd=REPO, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "source_phong_addon", *args], capture_output=True, text=True, cwd=REPO, timeout=120
+    )
 
 
 def test_help_lists_the_available_commands():

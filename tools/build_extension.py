@@ -43,9 +43,21 @@ def fetch_wheels(manifest: dict) -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         platform = m["plat"].split(".")[0]
         cmd = [
-            sys.executable, "-m", "pip", "download", "-q", "--disable-pip-version-check", "--no-deps",
-            "--only-binary=:all:", "--python-version", "3.11", "--platform", platform,
-            "-d", str(target.parent), f"{m['name']}=={m['version']}",
+            sys.executable,
+            "-m",
+            "pip",
+            "download",
+            "-q",
+            "--disable-pip-version-check",
+            "--no-deps",
+            "--only-binary=:all:",
+            "--python-version",
+            "3.11",
+            "--platform",
+            platform,
+            "-d",
+            str(target.parent),
+            f"{m['name']}=={m['version']}",
         ]
         subprocess.run(cmd, check=True)
         if not target.exists():

@@ -25,7 +25,9 @@ def extension_zip(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("ext")
     run = subprocess.run(
         [sys.executable, str(REPO / "tools" / "build_extension.py"), "--out", str(out)],
-        capture_output=True, text=True, timeout=600,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert run.returncode == 0, run.stdout + run.stderr
     zip_path = Path(run.stdout.strip().splitlines()[-1])
@@ -72,11 +74,15 @@ def test_install_enable_disable_round_trip(extension_zip, tmp_path):
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "blender-user"))
     run = subprocess.run(
         [sys.executable, "-c", INSTALL_SCRIPT, str(extension_zip)],
-        capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=tmp_path,
     )
     lines = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
     assert run.returncode == 0 and lines, run.stdout[-3000:] + run.stderr[-3000:]
-    out = json.loads(lines[-1][len("RESULT"):])
+    out = json.loads(lines[-1][len("RESULT") :])
     assert out["install"] == ["FINISHED"]
     assert out["enabled"] is True
     assert "IMPORT_SCENE_OT_source_phong_vmt" in out["added_types"]

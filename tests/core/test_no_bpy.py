@@ -18,7 +18,11 @@ def test_core_sources_never_import_bpy():
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
                 names = [node.module]
-            offenders += [f"{path.name}:{node.lineno} {n}" for n in names if n.split(".")[0] in ("bpy", "bmesh", "mathutils", "bpy_extras")]
+            offenders += [
+                f"{path.name}:{node.lineno} {n}"
+                for n in names
+                if n.split(".")[0] in ("bpy", "bmesh", "mathutils", "bpy_extras")
+            ]
     assert offenders == []
 
 
