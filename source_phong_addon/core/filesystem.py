@@ -1,0 +1,425 @@
+"""The engine's file system, as far as materials need it: search paths over loose folders and VPKs.
+
+Paths are *engine-relative* ("materials/models/x.vtf"), matched case-insensitively (the engine
+runs on Windows; VPK entries are stored lower case) and with backslashes accepted. A path that
+would leave the search roots (absolute, a drive letter, a ``..`` component) raises
+``PathEscapeError``: nothing in a VMT may make us read outside the roots we were given.
+
+Search order (first hit wins, as the engine's ``CBaseFileSystem::FindFile``):
+
+1. for ``GameFileSystem.for_vmt``: the folder above the nearest ``materials/`` of the VMT;
+2. ``roots`` in the order given (a game/mod folder with ``materials/``, the ``materials`` folder
+   itself, a ``*_dir.vpk`` file, or a ``gameinfo.txt`` / folder holding one, which is expanded);
+3. the search paths of ``game`` (its ``gameinfo.txt`` ``FileSystem/SearchPaths`` entries whose
+   key contains ``game``), with ``|gameinfo_path|``, ``|all_source_engine_paths|``, ``*.vpk``
+   (mounted as ``*_dir.vpk``) and trailing wildcards (``custom/*``).
+
+Lookups are fast: every folder's listing is read once, lower-cased, and kept; a VPK's directory
+is read once when first needed. Call ``refresh()`` after files change on disk.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["GameFileSystem", "Located", "PathEscapeError", "normalise_path"]
+
+_DRIVE = re.compile(r"^[A-Za-z]:")
+
+
+class PathEscapeError(ValueError):
+    """A path that would leave the search roots (absolute, drive letter, ``..``)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        super().__init__(f"refused path {path!r}: {reason}")
+        self.path = path
+        self.reason = reason
+
+
+def normalise_path(path: str) -> str:
+    """Lower-case, '/'-separated, no empty or '.' components; refuses escapes.
+
+    >>> normalise_path("Materials\\\\Models//X.VTF")
+    'materials/models/x.vtf'
+    """
+    raw = path
+    path = path.replace("\\", "/").strip()
+    if not path:
+        raise PathEscapeError(raw, "empty path")
+    if _DRIVE.match(path):
+        raise PathEscapeError(raw, "drive letters are not allowed")
+    if path.startswith("/"):
+        raise PathEscapeError(raw, "absolute paths are not allowed")
+    if "\x00" in path:
+        raise PathEscapeError(raw, "NUL byte in path")
+    parts = []
+    for part in path.split("/"):
+        if part in ("", "."):
+            continue
+        if part == "..":
+            raise PathEscapeError(raw, "'..' components are not allowed")
+        if ":" in part:  # alternate data streams, URLs, stray drive letters
+            raise PathEscapeError(raw, "':' is not allowed in a path component")
+        parts.append(part)
+    if not parts:
+        raise PathEscapeError(raw, "empty path")
+    return "/".join(parts).lower()
+
+
+@dataclass(frozen=True)
+class Located:
+    """Where a path was found: ``location`` is human-readable ("x/pak01_dir.vpk:materials/a.vtf")."""
+
+    path: str  # the normalised engine path
+    location: str
+    file: str  # the file on disk holding the data (the loose file, or the _dir.vpk)
+    mtime: float  # of ``file``; with ``location`` a cache key for decoded data
+    archive: bool = False
+
+
+class _Mount:
+    label: str
+
+    def find(self, path: str) -> Located | None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def read(self, path: str) -> bytes | None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def refresh(self) -> None:
+        pass
+
+
+class _LooseFolder(_Mount):
+    """A folder on disk. ``prefix`` restricts it to a subtree: the ``materials`` folder given as a
+    root serves only "materials/..." paths, from itself."""
+
+    def __init__(self, base: Path, prefix: str = "") -> None:
+        self.base = base
+        self.prefix = prefix
+        self.label = str(base)
+        self._listings: dict[str, dict[str, str] | None] = {}
+
+    def refresh(self) -> None:
+        self._listings.clear()
+
+    def _listing(self, real_dir: str) -> dict[str, str] | None:
+        try:
+            return self._listings[real_dir]
+        except KeyError:
+            pass
+        try:
+            names = sorted(os.listdir(real_dir))  # sorted: the same winner among case twins
+        except OSError:
+            listing = None
+        else:
+            listing = {}
+            for name in names:
+                listing.setdefault(name.lower(), name)
+        self._listings[real_dir] = listing
+        return listing
+
+    def _real(self, path: str) -> str | None:
+        if self.prefix:
+            if not path.startswith(self.prefix):
+                return None
+            path = path[len(self.prefix) :]
+        real = str(self.base)
+        for part in path.split("/"):
+            listing = self._listing(real)
+            if listing is None:
+                return None
+            name = listing.get(part)
+            if name is None:
+                return None
+            real = os.path.join(real, name)
+        return real
+
+    def find(self, path: str) -> Located | None:
+        real = self._real(path)
+        if real is None:
+            return None
+        try:
+            st = os.stat(real)
+        except OSError:
+            return None
+        if not os.path.isfile(real):
+            return None
+        return Located(path, real, real, st.st_mtime)
+
+    def read(self, path: str) -> bytes | None:
+        real = self._real(path)
+        if real is None or not os.path.isfile(real):
+            return None
+        try:
+            with open(real, "rb") as f:
+                return f.read()
+        except OSError:
+            return None
+
+
+class _Vpk(_Mount):
+    """A ``*_dir.vpk`` archive, read through sourcepp's vpkpp (srctools.vpk where it is missing)."""
+
+    def __init__(self, dir_file: Path) -> None:
+        self.file = dir_file
+        self.label = str(dir_file)
+        self._pack = None
+        self._entries: dict[str, str] | None = None  # srctools fallback: lower -> stored name
+        self._failed = False
+        self._mtime = 0.0
+
+    def refresh(self) -> None:
+        self._pack = None
+        self._entries = None
+        self._failed = False
+
+    def _open(self):
+        if self._pack is not None or self._failed:
+            return self._pack
+        try:
+            self._mtime = os.stat(self.file).st_mtime
+        except OSError:
+            self._failed = True
+            return None
+        try:
+            from sourcepp import vpkpp
+        except ImportError:
+            vpkpp = None
+        if vpkpp is not None:
+            pack = vpkpp.VPK.open(str(self.file))
+            if pack is None:
+                self._failed = True
+                return None
+            self._pack = pack
+            return pack
+        try:  # pragma: no cover - only where sourcepp has no wheel
+            from srctools.vpk import VPK
+
+            pack = VPK(str(self.file))
+            self._entries = {name.lower(): name for name in pack.filenames()}
+            self._pack = pack
+        except Exception:  # noqa: BLE001 - a broken archive is just not a search path
+            self._failed = True
+        return self._pack
+
+    def _has(self, pack, path: str) -> bool:
+        if self._entries is not None:  # pragma: no cover - srctools fallback
+            return path in self._entries
+        return pack.has_entry(path)  # vpkpp: case-insensitive, entries stored lower case
+
+    def find(self, path: str) -> Located | None:
+        pack = self._open()
+        if pack is None or not self._has(pack, path):
+            return None
+        return Located(path, f"{self.file}:{path}", str(self.file), self._mtime, archive=True)
+
+    def read(self, path: str) -> bytes | None:
+        pack = self._open()
+        if pack is None:
+            return None
+        if self._entries is not None:  # pragma: no cover - srctools fallback
+            name = self._entries.get(path)
+            return None if name is None else pack[name].read()
+        return pack.read_entry(path)
+
+
+def _dir_vpk(path: Path) -> Path:
+    """``x.vpk`` in a search path means the archive ``x_dir.vpk`` (spec: VPK naming)."""
+    if path.stem.lower().endswith("_dir"):
+        return path
+    return path.with_name(path.stem + "_dir" + path.suffix)
+
+
+def _ci_path(base: Path, rel: str) -> Path:
+    """``base/rel`` with each component matched case-insensitively where it exists on disk."""
+    cur = base
+    for part in rel.replace("\\", "/").split("/"):
+        if part in ("", "."):
+            continue
+        if part == "..":
+            cur = cur.parent
+            continue
+        cand = cur / part
+        if not cand.exists() and cur.is_dir():
+            low = part.lower()
+            for name in sorted(os.listdir(cur)):
+                if name.lower() == low:
+                    cand = cur / name
+                    break
+        cur = cand
+    return cur
+
+
+def _read_gameinfo(gameinfo: Path) -> list[tuple[str, str]]:
+    """The (key, value) SearchPaths entries of a gameinfo.txt, in file order."""
+    from srctools.keyvalues import Keyvalues
+
+    with open(gameinfo, encoding="utf-8", errors="replace") as f:
+        # allow_escapes=False: backslashes in paths are literal, as in the engine.
+        root = Keyvalues.parse(f, str(gameinfo), allow_escapes=False)
+    info = root.find_key("GameInfo", or_blank=True)
+    fsys = info.find_key("FileSystem", or_blank=True)
+    entries: list[tuple[str, str]] = []
+    for block in fsys.find_all("SearchPaths"):
+        if not block.has_children():
+            continue
+        for kv in block:
+            if not kv.has_children():
+                entries.append((kv.real_name, kv.value))
+    return entries
+
+
+def _game_mounts(game_dir: Path) -> list[_Mount]:
+    """Expand a game folder's gameinfo.txt SearchPaths into mounts (engine order)."""
+    gameinfo = _ci_path(game_dir, "gameinfo.txt")
+    if not gameinfo.is_file():
+        raise FileNotFoundError(f"{game_dir}: no gameinfo.txt")
+    base = game_dir.parent  # the engine's base dir (where hl2.exe lives)
+    mounts: list[_Mount] = []
+    for key, value in _read_gameinfo(gameinfo):
+        ids = {p.strip().lower() for p in key.split("+")}
+        if "game" not in ids:  # platform, gamebin, mod-only ids are not material paths
+            continue
+        value = value.strip()
+        low = value.lower()
+        if low.startswith("|gameinfo_path|"):
+            target = _ci_path(game_dir, value[len("|gameinfo_path|") :])
+        elif low.startswith("|all_source_engine_paths|"):
+            target = _ci_path(base, value[len("|all_source_engine_paths|") :])
+        else:
+            target = _ci_path(base, value)
+        if target.name.endswith("*"):
+            stem = target.name[:-1].lower()
+            try:
+                names = sorted(os.listdir(target.parent))
+            except OSError:
+                continue
+            for name in names:
+                sub = target.parent / name
+                if not name.lower().startswith(stem):
+                    continue
+                if sub.is_dir():
+                    mounts.extend(_folder_mounts(sub))
+                elif name.lower().endswith("_dir.vpk"):
+                    mounts.append(_Vpk(sub))
+            continue
+        if target.suffix.lower() == ".vpk":
+            vpk = _dir_vpk(target)
+            if vpk.is_file():
+                mounts.append(_Vpk(vpk))
+            continue
+        if target.is_dir():
+            mounts.extend(_folder_mounts(target))
+    return mounts
+
+
+def _folder_mounts(folder: Path) -> list[_Mount]:
+    """A search-path folder; the engine also mounts a ``pak01_dir.vpk`` inside it, first."""
+    mounts: list[_Mount] = []
+    pak = _ci_path(folder, "pak01_dir.vpk")
+    if pak.is_file():
+        mounts.append(_Vpk(pak))
+    mounts.append(_LooseFolder(folder))
+    return mounts
+
+
+def _root_mounts(root: Path) -> list[_Mount]:
+    """One ``roots`` entry: materials folder, game/mod folder, VPK, or gameinfo.txt."""
+    if root.suffix.lower() == ".vpk" and not root.is_file() and _dir_vpk(root).is_file():
+        return [_Vpk(_dir_vpk(root))]  # "pak01.vpk" names the archive "pak01_dir.vpk"
+    if root.is_file():
+        name = root.name.lower()
+        if name == "gameinfo.txt":
+            return _game_mounts(root.parent)
+        if name.endswith(".vpk"):
+            return [_Vpk(_dir_vpk(root))]
+        raise ValueError(f"{root}: a search root must be a folder, a *_dir.vpk or a gameinfo.txt")
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: search root does not exist")
+    listing = {n.lower() for n in os.listdir(root)}
+    if root.name.lower() == "materials" and "materials" not in listing:
+        return [_LooseFolder(root, prefix="materials/")]
+    if "gameinfo.txt" in listing and "materials" not in listing:
+        return _game_mounts(root)
+    return [_LooseFolder(root)]
+
+
+class GameFileSystem:
+    """Ordered search paths over loose folders and VPKs, with case-insensitive lookups."""
+
+    def __init__(self, roots: Sequence[str | Path] = (), game: str | Path | None = None) -> None:
+        self.mounts: list[_Mount] = []
+        for root in roots:
+            self._add(_root_mounts(Path(root)))
+        if game is not None:
+            game = Path(game)
+            if game.is_file():
+                game = game.parent
+            self._add(_game_mounts(game))
+
+    def _add(self, mounts: list[_Mount]) -> None:
+        seen = {(type(m), m.label, getattr(m, "prefix", "")) for m in self.mounts}
+        for m in mounts:
+            key = (type(m), m.label, getattr(m, "prefix", ""))
+            if key not in seen:
+                seen.add(key)
+                self.mounts.append(m)
+
+    @classmethod
+    def for_vmt(
+        cls, vmt_path: str | Path, roots: Sequence[str | Path] = (), game: str | Path | None = None
+    ) -> GameFileSystem:
+        """Search the folder above the VMT's nearest ``materials/`` first, then ``roots``, ``game``."""
+        fs = cls((), None)
+        vmt = Path(vmt_path).resolve()
+        for parent in vmt.parents:
+            if parent.name.lower() == "materials":
+                fs._add([_LooseFolder(parent.parent)])
+                break
+        rest = cls(roots, game)
+        fs._add(rest.mounts)
+        return fs
+
+    @property
+    def search_paths(self) -> list[str]:
+        """Human-readable search paths, in order."""
+        return [m.label + (f" ({m.prefix}*)" if getattr(m, "prefix", "") else "") for m in self.mounts]
+
+    def refresh(self) -> None:
+        """Forget cached folder listings (after files changed on disk)."""
+        for m in self.mounts:
+            m.refresh()
+
+    def _candidates(self, path: str) -> Iterator[tuple[_Mount, Located]]:
+        norm = normalise_path(path)
+        for m in self.mounts:
+            hit = m.find(norm)
+            if hit is not None:
+                yield m, hit
+
+    def find(self, path: str) -> Located | None:
+        """Where ``path`` is found first, or None; raises ``PathEscapeError`` for escapes."""
+        for _m, hit in self._candidates(path):
+            return hit
+        return None
+
+    def locate(self, path: str) -> str | None:
+        """A human-readable location: the file path, or "archive_dir.vpk:entry"."""
+        hit = self.find(path)
+        return None if hit is None else hit.location
+
+    def exists(self, path: str) -> bool:
+        return self.find(path) is not None
+
+    def read(self, path: str) -> bytes | None:
+        """The bytes of the first match, or None if absent; raises ``PathEscapeError``."""
+        for m, _hit in self._candidates(path):
+            data = m.read(normalise_path(path))
+            if data is not None:
+                return data
+        return None
