@@ -1,0 +1,705 @@
+"""The analytic engine model: the SDK 2013 skin (VertexLitGeneric Phong) pixel shader in numpy.
+
+``evaluate`` follows spec §7 step by step (each step is marked ``# §7 step N``) on a G-buffer
+and returns linear RGB, alpha and, on request, each term. It is the ground truth every render is
+judged against, so it is float64 throughout (a 1e4 exponent loses the highlight in float32).
+
+Where the engine is undefined or would produce NaN/Inf, the model makes a documented choice
+(docs/formats.md, "Numerics"):
+
+* pow(0, 0) = 1: D3D9's legacy rule 0·(±inf) = 0 makes exp2(0·log2 0) = 1; Blender's Math POWER
+  agrees, so the FASTPATH lobe without ``$phongexponent`` (k = 0) is 1 wherever N·L > 0.
+* pow(0, k < 0) = 0 (the lobe ends where R·L <= 0, as Blender's POWER gives) and pow(x > 0,
+  k < 0) is capped at FLT_MAX (3.4e38, the largest finite float32 a GPU register holds).
+  Negative exponents come only from a negative ``$phongexponentfactor`` or a negative HDR texel.
+* 0·inf never arises: every place the engine could make an infinity (the pow above, 1/0 in the
+  attenuation) is capped first, so the products that follow are finite.
+* Non-finite constants from a VMT (``atof("inf")``, ``nan``): NaN becomes the parameter's
+  runtime default and ±inf becomes ±FLT_MAX; a warning names the field. Non-finite texels become
+  0 (NaN) or ±FLT_MAX (inf). G-buffer pixels with non-finite inputs are left out (rgb 0, alpha 0).
+* A zero-length shading normal (a bad normal map texel such as (128,128,128)): the engine's
+  normalize gives NaN; the model falls back to the normalised interpolated vertex normal, then to
+  V. A zero-length eye vector (camera on the surface) falls back to V = N.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .ambient_cube import AmbientCube, as_cube_array, sample_components
+from .lights import Light, light_vectors
+from .params import SourceMaterial
+from .texture import Texture, sample
+
+FLT_MAX = float(np.finfo(np.float32).max)
+MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4
+# spec §1.1: missing $bumpmap binds the flat normal (127, 127, 255), alpha 1; white elsewhere.
+FLAT_BUMP = (127.0 / 255.0, 127.0 / 255.0, 1.0, 1.0)
+WHITE = (1.0, 1.0, 1.0, 1.0)
+LIGHTWARP_V = 0.5  # spec Q9: tex1D on a 2D light warp; we read its middle row
+ZERO_LENGTH = 1e-12  # a vector shorter than this has no direction (numerics, not engine)
+TERMS = ("diffuse", "specular", "rim", "envmap", "selfillum")
+CHUNK = 1 << 15  # pixels per block: keeps the temporaries in cache
+
+EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray]
+
+
+# --- colour and scalar helpers --------------------------------------------------------------------
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """spec §2.14: base textures are read through the sampler's sRGB decode (piecewise curve,
+    spec Q5)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    """spec §2.12: the framebuffer write's sRGB encode (for display; the model returns linear)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0.0031308) ** (1.0 / 2.4) - 0.055)
+
+
+def to_display(rgb: np.ndarray, linear_light_scale: float = 1.0) -> np.ndarray:
+    """spec §7 step 12 without fog: sRGB of the LDR-clamped colour."""
+    return linear_to_srgb(np.clip(np.asarray(rgb) * linear_light_scale, 0.0, 1.0))
+
+
+def fresnel_ranges(n_dot_v: np.ndarray, ranges: Sequence[float]) -> np.ndarray:
+    """spec §2.3: F = lerp(x, y, 2 f^2) if f^2 < 0.5 else lerp(y, z, 2 f^2 - 1), f = saturate(1 - N·V);
+    unclamped."""
+    x, y, z = (float(v) for v in ranges)
+    f = np.clip(1.0 - np.asarray(n_dot_v, dtype=np.float64), 0.0, 1.0)
+    g = f * f - 0.5
+    return y + g * np.where(g >= 0.0, 2.0 * (z - y), 2.0 * (y - x))
+
+
+def fresnel4(n_dot_v: np.ndarray) -> np.ndarray:
+    """spec §2.3: F4 = f^4, used only by the rim."""
+    f = np.clip(1.0 - np.asarray(n_dot_v, dtype=np.float64), 0.0, 1.0)
+    return (f * f) ** 2
+
+
+def exponent_from_texel(r: np.ndarray) -> np.ndarray:
+    """spec §2.5: k = 1 + 149 * R of the exponent texture (raw, 0..1): texel 0 -> 1, 255 -> 150."""
+    return 1.0 + 149.0 * np.asarray(r, dtype=np.float64)
+
+
+def phong_pow(base: np.ndarray, k: np.ndarray | float) -> np.ndarray:
+    """HLSL pow(base, k) for base in [0, 1] with the model's choices where it is undefined:
+    pow(0, 0) = 1, pow(0, k < 0) = 0, results capped at FLT_MAX (module docstring)."""
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        s = np.power(base, k)
+    if np.ndim(k) == 0:
+        if k >= 0.0:
+            return s
+        return np.where(base > 0.0, np.minimum(s, FLT_MAX), 0.0)
+    if not (k < 0.0).any():
+        return s
+    return np.where((k < 0.0) & (base <= 0.0), 0.0, np.minimum(s, FLT_MAX))
+
+
+def _finite(value: float, default: float, name: str, warnings: list[str]) -> float:
+    value = float(value)
+    if math.isfinite(value):
+        return value
+    if math.isnan(value):
+        warnings.append(f"{name} is NaN; using its runtime default {default}")
+        return float(default)
+    warnings.append(f"{name} is {value}; using {math.copysign(FLT_MAX, value):.7g} (FLT_MAX)")
+    return math.copysign(FLT_MAX, value)
+
+
+def _finite3(value: Sequence[float], default: Sequence[float], name: str, warnings: list[str]) -> np.ndarray:
+    pairs = enumerate(zip(value, default, strict=True))
+    return np.array([_finite(v, d, f"{name}[{i}]", warnings) for i, (v, d) in pairs])
+
+
+# --- inputs and outputs ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class GBuffer:
+    """Per-pixel inputs, arrays of any leading shape (H, W) or (n,), world space, float.
+
+    Either ``normal`` (the final, normalised shading normal the render's node group used) or
+    ``vertex_normal`` + ``tangent`` + ``binormal_sign`` (interpolated per-vertex vectors, *not*
+    renormalised, spec §2.1; the model applies the normal map itself, spec §2.2). ``binormal``
+    may be given instead of the sign (then used as is). ``uv`` follows Blender (v = 0 at the
+    bottom). ``coverage`` > 0.5 marks pixels to shade; others get rgb 0, alpha 0.
+    """
+
+    position: np.ndarray
+    uv: np.ndarray
+    normal: np.ndarray | None = None
+    vertex_normal: np.ndarray | None = None
+    tangent: np.ndarray | None = None
+    binormal_sign: np.ndarray | float | None = None
+    binormal: np.ndarray | None = None
+    coverage: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.position, dtype=np.float64)
+        if pos.ndim < 1 or pos.shape[-1] != 3:
+            raise ValueError(f"G-buffer position: expected (..., 3), got {pos.shape}")
+        shape = pos.shape[:-1]
+        object.__setattr__(self, "position", pos)
+
+        def check(name: str, last: int | None) -> None:
+            value = getattr(self, name)
+            if value is None:
+                return
+            arr = np.asarray(value, dtype=np.float64)
+            want = shape + ((last,) if last else ())
+            if last is None and arr.ndim == 0:
+                arr = np.full(shape, float(arr))
+            if arr.shape != want:
+                raise ValueError(f"G-buffer {name}: expected shape {want}, got {arr.shape}")
+            object.__setattr__(self, name, arr)
+
+        check("uv", 2)
+        for name in ("normal", "vertex_normal", "tangent", "binormal"):
+            check(name, 3)
+        check("binormal_sign", None)
+        check("coverage", None)
+        if self.normal is None and self.vertex_normal is None:
+            raise ValueError("G-buffer: needs either normal or vertex_normal (+ tangent, binormal_sign)")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.position.shape[:-1]
+
+    def has_tangent_frame(self) -> bool:
+        return (self.vertex_normal is not None and self.tangent is not None
+                and (self.binormal is not None or self.binormal_sign is not None))
+
+
+@dataclass(frozen=True, eq=False)
+class ModelResult:
+    rgb: np.ndarray  # (..., 3) linear float64, before LINEAR_LIGHT_SCALE, fog and the LDR clamp
+    alpha: np.ndarray  # (...)
+    terms: Mapping[str, np.ndarray] | None = None  # TERMS, each (..., 3); they sum to rgb
+    normal: np.ndarray | None = None  # (..., 3) the shading normal N used (spec §7 step 3)
+    coverage: np.ndarray | None = None  # (...) bool: pixels that were shaded
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ShaderConstants:
+    """spec §7 "constants resolved on the CPU", taken from a SourceMaterial and made finite."""
+
+    skin: bool
+    fast: bool
+    bamask: float
+    invert: float
+    boost: float
+    ranges: tuple[float, float, float]
+    exp_source: str
+    exp_value: float
+    exp_factor: float
+    tint: np.ndarray | None  # None: albedo tint lerp(1, base, e.g)
+    half_lambert: bool
+    luminance_mask: float
+    rim_on: bool
+    rim_exponent: float
+    rim_boost: float
+    rim_ctl: float
+    env: dict[str, Any] | None
+    selfillum: dict[str, Any] | None
+    blendtint: bool
+    blend_over: float
+    color: np.ndarray
+    alpha: float
+    roles: frozenset[str]
+    warnings: tuple[str, ...] = field(default=())
+
+
+def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) -> ShaderConstants:
+    """The constants the shader runs with; a combo needs both the material's slot and a texture."""
+    w: list[str] = []
+    roles = set()
+    for role in material.textures:
+        if role in textures:
+            roles.add(role)
+        elif role in ("lightwarp", "phongwarp", "selfillummask", "detail"):
+            w.append(f"{material.path}: no texture given for ${role}; that combo is left out")
+        elif role != "envmap":
+            w.append(f"{material.path}: no texture given for '{role}'; using the engine's stand-in")
+    if "detail" in roles:
+        w.append(f"{material.path}: detail textures are not modelled (spec §2.9 note); ignored")
+        roles.discard("detail")
+    fast = bool(material.fastpath)
+    boost = _finite(material.boost, 1.0, "$phongboost", w)
+    ranges = tuple(float(v) for v in _finite3(material.fresnel_ranges, (0.0, 0.5, 1.0), "$phongfresnelranges", w))
+    ex = material.exponent
+    exp_source = ex.source
+    if exp_source == "texture":
+        exp_value = 150.0  # unused: k comes from the texture (white stand-in -> 150)
+    elif math.isnan(ex.value):
+        # C++ (spec §1.1): only a value > 0 counts, and NaN > 0 is false -> c11.w = -1 (texture, or 0
+        # in FASTPATH); the model follows the same comparison.
+        w.append("$phongexponent is NaN; treated as undefined (exponent texture)")
+        exp_source, exp_value = ("fastpath", 0.0) if fast else ("texture", 150.0)
+    else:
+        exp_value = _finite(ex.value, 150.0, "$phongexponent", w)
+    exp_factor = _finite(ex.factor, 0.0, "$phongexponentfactor", w)
+    tint = None
+    if material.tint is not None:
+        tint = _finite3(material.tint, (1.0, 1.0, 1.0), "$phongtint", w)
+        if tint[0] < 0.0:  # spec §2.6: the shader tests c26.r >= 0; negative r selects the albedo tint
+            tint = None
+    rim = material.rim
+    rim_on = bool(rim.enabled) and material.phong
+    env = None
+    if material.envmap is not None:
+        e = material.envmap
+        env = {
+            "tint": _finite3(e.tint, (1.0, 1.0, 1.0), "$envmaptint", w),
+            "fresnel": _finite(e.fresnel, 0.0, "$envmapfresnel", w),
+            "nmae": 1.0 if e.normalmap_alpha_mask else 0.0,
+            "scale": _finite(e.scale, 1.0, "ENV_MAP_SCALE", w),
+        }
+    selfillum = None
+    if material.selfillum is not None:
+        s = material.selfillum
+        selfillum = {
+            "tint": _finite3(s.tint, (1.0, 1.0, 1.0), "$selfillumtint", w),
+            "fresnel": bool(s.fresnel),
+            "minmaxexp": _finite3(s.fresnel_min_max_exp, (0.0, 1.0, 1.0), "$selfillumfresnelminmaxexp", w),
+        }
+    if not material.phong:
+        w.append(f"{material.path}: $phong does not run the skin path (spec §0); specular and rim are off")
+    return ShaderConstants(
+        skin=bool(material.phong),
+        fast=fast,
+        bamask=1.0 if material.basemap_alpha_phong_mask else 0.0,
+        invert=1.0 if material.invert_phong_mask else 0.0,
+        boost=boost,
+        ranges=ranges,  # type: ignore[arg-type]
+        exp_source=exp_source,
+        exp_value=exp_value,
+        exp_factor=exp_factor,
+        tint=tint,
+        half_lambert=bool(material.half_lambert),
+        luminance_mask=_finite(material.luminance_phong_mask, 0.0, "$basemapluminancephongmask", w),
+        rim_on=rim_on,
+        rim_exponent=max(_finite(rim.exponent, 4.0, "$rimlightexponent", w), 1.0),  # spec §1.1 max(v, 1)
+        rim_boost=_finite(rim.boost, 1.0, "$rimlightboost", w),
+        rim_ctl=0.0 if fast else _finite(rim.mask, 0.0, "$rimmask", w),  # spec §1.2: fastpath rim mask 0
+        env=env,
+        selfillum=selfillum,
+        blendtint=bool(material.blend_tint_by_base_alpha),
+        blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
+        color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),
+        alpha=min(max(_finite(material.alpha, 1.0, "$alpha", w), 0.0), 1.0),
+        roles=frozenset(roles),
+        warnings=tuple(w),
+    )
+
+
+def constant_exponent(c: ShaderConstants) -> float | None:
+    """k when it does not depend on the exponent texture (spec §2.5), else None."""
+    if c.fast:
+        # spec §1.2: k = max(c11.w, 0); c11.w = $phongexponent if > 0, the factor (MP) if set, else -1
+        if c.exp_source in ("fastpath", "constant"):
+            return max(c.exp_value, 0.0)
+        if c.exp_source == "factor":
+            return max(c.exp_factor, 0.0)
+        return 0.0
+    if c.exp_source == "constant" or (c.exp_source == "fastpath" and c.exp_value > 0.0):
+        return c.exp_value
+    return None
+
+
+# --- texture access --------------------------------------------------------------------------------
+
+
+def _finite_texture(tex: Texture) -> Texture:
+    if np.isfinite(tex.pixels).all():
+        return tex
+    px = np.nan_to_num(tex.pixels, nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX)
+    return replace(tex, pixels=px)
+
+
+def _lookup(tex: Texture | None, uv: np.ndarray, default: Sequence[float]) -> np.ndarray:
+    """RGBA (4, n) float64 at Blender UVs (n, 2); a 1×1 texture or None is a constant."""
+    n = uv.shape[0]
+    if tex is None:
+        return np.broadcast_to(np.asarray(default, dtype=np.float64)[:, None], (4, n))
+    if tex.pixels.shape[1] == 1 and tex.pixels.shape[2] == 1:
+        return np.broadcast_to(tex.pixels[0, 0, 0].astype(np.float64)[:, None], (4, n))
+    # Reduce huge coordinates first (a capped lobe can reach FLT_MAX): sample() casts to int64.
+    u, v = uv[:, 0], uv[:, 1]
+    u = np.clip(u, -1.0, 2.0) if tex.clamp_s else u - np.floor(u)
+    v = np.clip(v, -1.0, 2.0) if tex.clamp_t else v - np.floor(v)
+    return sample(tex, np.stack([u, v], axis=-1)).T
+
+
+def _decode(tex: Texture | None, rgba: np.ndarray) -> np.ndarray:
+    """spec §2.14: sRGB textures are decoded to linear by the sampler (alpha stays linear)."""
+    if tex is not None and tex.colour_space == "sRGB":
+        return np.concatenate([srgb_to_linear(rgba[:3]), rgba[3:]], axis=0)
+    return np.asarray(rgba)
+
+
+def cube_face_coordinates(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Face index (+X,-X,+Y,-Y,+Z,-Z = 0..5) and D3D face coordinates (u right, v down, 0..1)
+    of world directions, by the D3D/OpenGL cube map rule (major axis; sc/tc per face)."""
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    xmaj = (ax >= ay) & (ax >= az)
+    ymaj = ~xmaj & (ay >= az)
+    face = np.where(xmaj, np.where(x >= 0, 0, 1), np.where(ymaj, np.where(y >= 0, 2, 3), np.where(z >= 0, 4, 5)))
+    ma = np.maximum(np.where(xmaj, ax, np.where(ymaj, ay, az)), 1e-300)
+    sc = np.select([face == 0, face == 1, face == 5], [-z, z, -x], x)
+    tc = np.select([face == 2, face == 3], [z, -z], -y)
+    return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
+
+
+def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Linear RGB (3, n) of an envmap cube along directions (x, y, z).
+
+    ``cube``: six face images (H, W, 3 or 4), linear, in +X,-X,+Y,-Y,+Z,-Z order, each with row 0
+    at the top, oriented by the D3D cube map convention (:func:`cube_face_coordinates`), which is
+    how the engine's texCUBE reads a VTF cube with the world-space (Z-up) R; bilinear inside a
+    face, clamped at its edges (no seamless filtering). Or a callable (n, 3) -> (n, 3).
+    """
+    if callable(cube):
+        rgb = np.asarray(cube(np.stack([x, y, z], axis=-1)), dtype=np.float64)
+        return np.nan_to_num(rgb[..., :3], nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX).T
+    faces = list(cube)
+    if len(faces) != 6:
+        raise ValueError(f"envmap cube: expected 6 faces (+X,-X,+Y,-Y,+Z,-Z), got {len(faces)}")
+    face, u, v = cube_face_coordinates(x, y, z)
+    out = np.zeros((3, x.shape[0]))
+    for i, img in enumerate(faces):
+        sel = np.nonzero(face == i)[0]
+        if sel.size == 0:
+            continue
+        img = np.asarray(img, dtype=np.float32)
+        if img.ndim != 3 or img.shape[-1] not in (3, 4):
+            raise ValueError(f"envmap face {i}: expected (H, W, 3|4), got {img.shape}")
+        if img.shape[-1] == 3:
+            img = np.concatenate([img, np.ones(img.shape[:2] + (1,), np.float32)], axis=-1)
+        tex = _finite_texture(Texture(f"envmap face {i}", "envmap", "raw", img[None], clamp_s=True, clamp_t=True))
+        out[:, sel] = _lookup(tex, np.stack([u[sel], 1.0 - v[sel]], axis=-1), WHITE)[:3]
+    return out
+
+
+def _envmap_from_textures(textures: Mapping[str, Texture]) -> list[np.ndarray] | None:
+    tex = textures.get("envmap")
+    if tex is None or tex.frames < 6:
+        return None
+    faces = tex.pixels[:6].astype(np.float64)
+    if tex.colour_space == "sRGB":
+        faces = np.concatenate([srgb_to_linear(faces[..., :3]), faces[..., 3:]], axis=-1)
+    return list(faces)
+
+
+# --- the shader -----------------------------------------------------------------------------------
+
+
+def _normalize(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vector and a mask of the vectors too short to have a direction (returned as 0)."""
+    length = np.sqrt(x * x + y * y + z * z)
+    bad = ~(length > ZERO_LENGTH)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(bad, 0.0, 1.0 / length)
+    return x * inv, y * inv, z * inv, bad
+
+
+def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np.ndarray], eye: np.ndarray,
+                 lights: Sequence[Light], cube: np.ndarray, env_cube: EnvCube | None,
+                 want_terms: bool) -> dict[str, np.ndarray]:
+    n = g["px"].shape[0]
+    uv = g["uv"]
+    has = c.roles
+
+    # §7 step 1: base = srgb_to_linear(base.rgb); white without a base texture
+    base_tex = tex.get("base")
+    base4 = _decode(base_tex, _lookup(base_tex, uv, WHITE))
+    base, base_a = base4[:3], base4[3]
+
+    # §7 step 2: tangent-space normal and Phong mask
+    if c.fast:
+        nts = None  # (0, 0, 1)
+        mask = base_a
+    else:
+        bump = _lookup(tex.get("bump") if "bump" in has else None, uv, FLAT_BUMP)
+        if c.bamask:
+            nts = None  # lerp(2*bump - 1, (0,0,1), 1): flat
+            mask = base_a
+        else:
+            nts = 2.0 * bump[:3] - 1.0  # not renormalised in tangent space (spec §2.2)
+            mask = bump[3]
+    if c.luminance_mask:  # spec §6 (later branches only): lerp(mask, luminance(base), ctrl)
+        lum = 0.3 * base[0] + 0.59 * base[1] + 0.11 * base[2]
+        mask = mask + (lum - mask) * c.luminance_mask
+
+    # §7 step 3: N = normalize(S*n.x + T*n.y + Nv*n.z)
+    vnx = vny = vnz = None
+    if g.get("vnx") is not None:
+        vnx, vny, vnz, vbad = _normalize(g["vnx"], g["vny"], g["vnz"])
+    if g.get("nx") is not None:
+        nx, ny, nz, nbad = _normalize(g["nx"], g["ny"], g["nz"])
+    elif nts is None:
+        nx, ny, nz, nbad = vnx, vny, vnz, vbad
+    else:
+        if g.get("sx") is None:
+            raise ValueError("G-buffer: applying the normal map needs tangent and binormal_sign (spec §2.2)")
+        sx, sy, sz = g["sx"], g["sy"], g["sz"]
+        ix, iy, iz = g["vnx"], g["vny"], g["vnz"]
+        if g.get("bx") is not None:
+            tx, ty, tz = g["bx"], g["by"], g["bz"]
+        else:  # spec §2.1: binormal = cross(N, S) * tangent.w
+            w = g["bs"]
+            tx, ty, tz = (iy * sz - iz * sy) * w, (iz * sx - ix * sz) * w, (ix * sy - iy * sx) * w
+        nx, ny, nz, nbad = _normalize(sx * nts[0] + tx * nts[1] + ix * nts[2],
+                                      sy * nts[0] + ty * nts[1] + iy * nts[2],
+                                      sz * nts[0] + tz * nts[1] + iz * nts[2])
+    if nbad.any() and vnx is not None:  # documented fallback 1: the vertex normal
+        nx, ny, nz = np.where(nbad, vnx, nx), np.where(nbad, vny, ny), np.where(nbad, vnz, nz)
+        nbad = nbad & vbad
+
+    # §7 step 4: V = normalize(eye - P), N·V
+    vx, vy, vz, vbad_eye = _normalize(eye[0] - g["px"], eye[1] - g["py"], eye[2] - g["pz"])
+    if nbad.any():  # documented fallback 2: face the camera
+        nx, ny, nz = np.where(nbad, vx, nx), np.where(nbad, vy, ny), np.where(nbad, vz, nz)
+        still = nbad & vbad_eye
+        if still.any():
+            nx, ny, nz = np.where(still, 0.0, nx), np.where(still, 0.0, ny), np.where(still, 1.0, nz)
+    if vbad_eye.any():  # eye on the surface: V = N
+        vx, vy, vz = np.where(vbad_eye, nx, vx), np.where(vbad_eye, ny, vy), np.where(vbad_eye, nz, vz)
+    ndv = nx * vx + ny * vy + nz * vz
+
+    # §7 step 5: Fresnel ranges F (unclamped), F4, reflected eye vector R
+    f = np.clip(1.0 - ndv, 0.0, 1.0)
+    f2 = f * f
+    gg = f2 - 0.5
+    x0, y0, z0 = c.ranges
+    F = y0 + gg * np.where(gg >= 0.0, 2.0 * (z0 - y0), 2.0 * (y0 - x0))
+    two_ndv = 2.0 * ndv
+    rx, ry, rz = nx * two_ndv - vx, ny * two_ndv - vy, nz * two_ndv - vz
+
+    # §7 step 5b: exponent texture, exponent k, specular tint Tn
+    need_e = not c.fast and ("exponent" in has) and (
+        c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
+    e_tex = tex.get("exponent") if need_e else None
+    e = _lookup(e_tex, uv, WHITE)
+    e_uniform = e_tex is None or e_tex.pixels.shape[1:3] == (1, 1)  # stand-in: k is one number
+    k: float | np.ndarray
+    kc = constant_exponent(c)
+    if kc is not None:
+        k = kc
+    elif c.exp_source == "factor" and c.exp_factor != 0.0:
+        k = 1.0 + c.exp_factor * (float(e[0, 0]) if e_uniform else e[0])  # spec §2.5 MP: 1 + factor * e.r
+    else:
+        k = exponent_from_texel(float(e[0, 0]) if e_uniform else e[0])  # spec §2.5: 1 + 149 * e.r
+    if np.ndim(k) == 0:
+        k = float(k)  # scalar pow is several times faster than a per-pixel one
+    if c.fast:
+        tn = None  # spec §1.2: tint 1
+    elif c.tint is not None:
+        tn = c.tint[:, None]
+    else:
+        tn = 1.0 + (base - 1.0) * e[1]  # spec §2.6: lerp(1, base, e.g), base before $color
+
+    # §7 step 6: ambient cube + up to 4 local lights
+    D = sample_components(cube, nx, ny, nz)
+    S = np.zeros((3, n)) if c.skin else None
+    Rm = np.zeros((3, n)) if c.rim_on else None
+    lightwarp = tex.get("lightwarp") if "lightwarp" in has else None
+    phongwarp = tex.get("phongwarp") if ("phongwarp" in has and c.skin) else None
+    for light in lights:
+        lx, ly, lz, att = light_vectors(light, g["px"], g["py"], g["pz"])
+        col = np.asarray(light.color)[:, None]
+        ndl = nx * lx + ny * ly + nz * lz
+        if c.half_lambert:  # spec §2.4: h = saturate(0.5 N·L + 0.5), always on in SDK 2013
+            h = np.clip(0.5 * ndl + 0.5, 0.0, 1.0)
+        else:  # spec §6 $phongdisablehalflambert (later branches): saturate(N·L)
+            h = np.clip(ndl, 0.0, 1.0)
+        if lightwarp is not None:  # spec §2.4: 2 * lightwarp(h).rgb, h unsquared, local lights only
+            warp = _lookup(lightwarp, np.stack([h, np.full(n, LIGHTWARP_V)], axis=-1), WHITE)[:3]
+            D += col * (att * 2.0) * warp
+        else:
+            D += col * (att * (h * h if c.half_lambert else h))
+        if S is None:
+            continue
+        lr = np.clip(rx * lx + ry * ly + rz * lz, 0.0, 1.0)
+        nl_att = np.clip(ndl, 0.0, 1.0) * att
+        s = phong_pow(lr, k)
+        if phongwarp is not None:  # spec §2.7: s * phongwarp(u = s, v = F).rgb
+            pw = _lookup(phongwarp, np.stack([s, 1.0 - F], axis=-1), WHITE)[:3]  # D3D v down
+            S += col * (s * nl_att) * pw
+        else:
+            S += col * (s * nl_att)
+        if Rm is not None:  # spec §2.7: rim lobe with kr, no warp
+            Rm += col * (phong_pow(lr, c.rim_exponent) * nl_att)
+
+    # §7 step 7: envmap (uses the mask before Fresnel, spec §2.11)
+    env = None
+    if c.env is not None and env_cube is not None:
+        if c.selfillum is not None and c.selfillum["fresnel"]:
+            em = base_a + (c.invert - base_a) * c.env["nmae"]
+        else:
+            em = base_a + (mask - base_a) * c.env["nmae"]
+        em = em + (1.0 - 2.0 * em) * c.invert
+        fres = 1.0 + (F - 1.0) * c.env["fresnel"]
+        env = sample_cube(env_cube, rx, ry, rz) * (c.env["scale"] * fres * em) * c.env["tint"][:, None]
+
+    # §7 step 8: Fresnel through the mask, boost
+    if S is not None:
+        if phongwarp is None:
+            mask = mask * F
+        S *= mask * c.boost
+
+    # §7 step 9: albedo, diffuse, self-illumination
+    M = c.color[:, None]
+    if c.blendtint:  # spec §2.8
+        albedo = base + ((base * M + (M - base * M) * c.blend_over) - base) * base_a
+    else:
+        albedo = base * M
+    Dc = albedo * D
+    diffuse_term = Dc
+    if c.selfillum is not None:
+        si = c.selfillum
+        if si["fresnel"]:  # spec §2.9 $selfillumfresnel
+            mn, mx, ex = si["minmaxexp"]
+            bias = mn / mx if mx != 0.0 else 0.0
+            scale = 1.0 - bias
+            if vnx is not None:
+                ux, uy, uz = vnx, vny, vnz
+            else:
+                ux, uy, uz = nx, ny, nz
+            s_fr = phong_pow(np.clip(ux * vx + uy * vy + uz * vz, 0.0, 1.0), ex) * scale + bias
+            target = si["tint"][:, None] * albedo * mx
+            Dc = Dc + (target - Dc) * (base_a * np.clip(s_fr, 0.0, 1.0))
+        else:
+            silmask = tex.get("selfillummask") if "selfillummask" in has else None
+            m = _lookup(silmask, uv, WHITE)[:3] if silmask is not None else base_a
+            Dc = Dc + (si["tint"][:, None] * albedo - Dc) * m
+        Dc = np.maximum(Dc, 0.0)
+
+    # §7 step 10: rim folded in with max(), plus the ambient cube along V gated by N.z
+    spec_only = S
+    if Rm is not None and S is not None:
+        rim_mask = 1.0 + (e[3] - 1.0) * c.rim_ctl
+        rmul = rim_mask * (f2 * f2)
+        amb_v = sample_components(cube, vx, vy, vz)
+        S = np.maximum(S, Rm * rmul) + amb_v * (c.rim_boost * np.clip(rmul * nz, 0.0, 1.0))
+
+    # §7 step 11: final colour and alpha
+    rgb = Dc.copy()
+    spec_term = rim_term = None
+    if S is not None:
+        st = S if tn is None else S * tn
+        rgb += st
+        if want_terms:
+            spec_term = spec_only if tn is None else spec_only * tn
+            rim_term = st - spec_term
+    if env is not None:
+        rgb += env
+    if c.selfillum is not None or c.blendtint:
+        alpha = np.full(n, c.alpha)
+    else:
+        alpha = base_a * c.alpha + (c.alpha - base_a * c.alpha) * c.bamask
+    out = {"rgb": rgb, "alpha": np.broadcast_to(alpha, (n,)), "normal": np.stack([nx, ny, nz])}
+    if want_terms:
+        zero = np.zeros((3, n))
+        out["diffuse"] = diffuse_term
+        out["selfillum"] = Dc - diffuse_term
+        out["specular"] = zero if spec_term is None else spec_term
+        out["rim"] = zero if rim_term is None else rim_term
+        out["envmap"] = zero if env is None else env
+    return out
+
+
+def evaluate(
+    material: SourceMaterial,
+    textures: Mapping[str, Texture],
+    gbuffer: GBuffer,
+    camera_position: Sequence[float],
+    lights: Sequence[Light],
+    ambient_cube: AmbientCube | np.ndarray,
+    envmap: EnvCube | None = None,
+    terms: bool = False,
+) -> ModelResult:
+    """Shade every covered G-buffer pixel as the engine's skin shader would (spec §7).
+
+    ``textures`` maps roles (base, bump, exponent, lightwarp, phongwarp, selfillummask, envmap)
+    to decoded textures as stored (base sRGB-encoded, others raw); a role the material has no
+    slot for is not bound. ``envmap``: see :func:`sample_cube`; without it, an "envmap" texture
+    with 6 frames is used as the cube, else the envmap term is 0 (with a warning).
+    Returns linear RGB before LINEAR_LIGHT_SCALE, fog and the LDR clamp (spec §7 step 12).
+    """
+    if len(lights) > MAX_LIGHTS:
+        raise ValueError(f"{len(lights)} lights: the skin shader takes at most {MAX_LIGHTS} (spec §3 NUM_LIGHTS);"
+                         " fold the rest into the ambient cube")
+    eye = np.asarray(camera_position, dtype=np.float64)
+    if eye.shape != (3,) or not np.isfinite(eye).all():
+        raise ValueError(f"camera position: expected 3 finite numbers, got {camera_position!r}")
+    cube = as_cube_array(ambient_cube)
+    tex = {role: _finite_texture(t) for role, t in textures.items() if t is not None}
+    c = shader_constants(material, tex)
+    warnings = list(c.warnings)
+    env_cube = envmap
+    if c.env is not None and env_cube is None:
+        env_cube = _envmap_from_textures(tex)
+        if env_cube is None:
+            warnings.append(f"{material.path}: no envmap cube given; the envmap term is 0")
+
+    shape = gbuffer.shape
+    count = int(np.prod(shape, dtype=np.int64))
+    inputs = {
+        "p": gbuffer.position, "uv": gbuffer.uv, "n": gbuffer.normal, "vn": gbuffer.vertex_normal,
+        "s": gbuffer.tangent, "b": gbuffer.binormal, "bs": gbuffer.binormal_sign,
+    }
+    flat = {k: v.reshape(count, -1) for k, v in inputs.items() if v is not None}
+    covered = np.ones(count, dtype=bool) if gbuffer.coverage is None else gbuffer.coverage.reshape(count) > 0.5
+    for arr in flat.values():
+        if not np.isfinite(arr).all():  # the per-pixel test only where something is wrong
+            good = np.isfinite(arr).all(axis=1)
+            if (covered & ~good).any():
+                warnings.append(f"{int((covered & ~good).sum())} G-buffer pixels have non-finite inputs; left out")
+            covered &= good
+    every = bool(covered.all())
+    index = None if every else np.nonzero(covered)[0]
+    m = count if every else index.size
+    if "s" in flat and "b" not in flat and "bs" not in flat:
+        flat["bs"] = np.ones((count, 1))  # binormal sign +1 when none is given
+
+    rgb = np.zeros((count, 3))
+    alpha = np.zeros(count)
+    normal = np.zeros((count, 3))
+    term_arrays = {name: np.zeros((count, 3)) for name in TERMS} if terms else None
+    for start in range(0, m, CHUNK):
+        # Cache-sized blocks; components are strided views of the (n, 3) inputs (no big copies).
+        sel = slice(start, min(start + CHUNK, m)) if every else index[start:start + CHUNK]
+        g: dict[str, np.ndarray] = {"uv": flat["uv"][sel]}
+        p = flat["p"][sel]
+        g["px"], g["py"], g["pz"] = p[:, 0], p[:, 1], p[:, 2]
+        for key in ("n", "vn", "s", "b"):
+            if key in flat:
+                a = flat[key][sel]
+                g[key + "x"], g[key + "y"], g[key + "z"] = a[:, 0], a[:, 1], a[:, 2]
+        if "bs" in flat:
+            g["bs"] = flat["bs"][sel, 0]
+        block = _shade_block(c, tex, g, eye, lights, cube, env_cube, terms)
+        rgb[sel] = block["rgb"].T
+        alpha[sel] = block["alpha"]
+        normal[sel] = block["normal"].T
+        if term_arrays is not None:
+            for name in TERMS:
+                term_arrays[name][sel] = block[name].T
+    return ModelResult(
+        rgb=rgb.reshape(shape + (3,)),
+        alpha=alpha.reshape(shape),
+        terms=None if term_arrays is None else {k: v.reshape(shape + (3,)) for k, v in term_arrays.items()},
+        normal=normal.reshape(shape + (3,)),
+        coverage=covered.reshape(shape),
+        warnings=tuple(warnings),
+    )
