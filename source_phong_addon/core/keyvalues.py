@@ -1,0 +1,289 @@
+"""KeyValues text as the engine's ``KeyValues::LoadFromBuffer`` reads it, with line and column.
+
+Why not srctools' ``Keyvalues.parse`` (checked with srctools 2.7): it reports lines but no
+columns; it refuses input the engine accepts (``/* */`` comments, several keys on one line, a
+``#include`` directive, the anonymous ``{`` block of ``l12gmetal.vmt``) with an exception instead
+of the engine's best effort; it replaces an earlier key by a flagged duplicate (the engine keeps
+both, and the material system then takes the *first*); and it reads an unquoted ``[...]`` as a
+flag where the engine splits it at whitespace. The reader below is small (one regular
+expression and the engine's two loops) and follows ``tier1/KeyValues.cpp`` (SDK 2013 [MP]):
+
+- ``ReadToken``: whitespace and ``//`` comments are skipped; ``"..."`` is a quoted token (no
+  escape sequences: VMTs are loaded without them, so ``\\`` stays literal); ``{`` and ``}`` are
+  one-character tokens; anything else runs to whitespace, ``"``, ``{`` or ``}``. An unquoted token
+  holding ``[`` then ``]`` is a *conditional* (``[$X360]``). Tokens longer than 4095 characters are
+  cut (the engine's buffer). ``/* */`` comments are accepted too (issue 3), though the 2013
+  reader does not know them.
+- ``RecursiveLoadFromBuffer``: ``name value [cond]`` or ``name [cond] { ... }``; errors end the
+  current block, as in the engine: end of file, an empty key name, ``}`` where a value belongs,
+  a conditional between key and value.
+- ``LoadFromBuffer``: root keys ``name [cond] { ... }``, ``#include`` / ``#base`` directives.
+- A UTF-8 BOM is dropped; a UTF-16 LE BOM decodes the file as UTF-16 (as the engine does);
+  the text ends at a NUL byte (the engine's buffer is NUL-terminated).
+
+Conditions are *kept* on the nodes, not evaluated here: ``vmt.evaluate_conditional`` does that
+for a profile. Every problem becomes a ``VMTSyntaxError`` in ``KVDocument.diagnostics`` (the
+engine prints a warning and goes on); ``parse(..., strict=True)`` raises the first one instead.
+"""
+
+from __future__ import annotations
+
+import re
+from bisect import bisect_right
+from dataclasses import dataclass, field
+
+__all__ = ["KVDocument", "KVNode", "VMTSyntaxError", "decode", "parse"]
+
+TOKEN_LIMIT = 4095  # KEYVALUES_TOKEN_SIZE - 1
+MAX_DEPTH = 64  # deeper nesting is refused outright (no VMT needs more than ~4)
+
+_TOKEN = re.compile(
+    r"""
+      (?P<ws>\s+)
+    | (?P<lc>//[^\n]*)
+    | (?P<bc>/\*.*?(?:\*/|\Z))
+    | (?P<q>"[^"]*"?)
+    | (?P<br>[{}])
+    | (?P<bare>[^\s"{}]+)
+    """,
+    re.S | re.X,
+)
+
+_OPEN, _CLOSE, _STR = 1, 2, 3
+
+
+class VMTSyntaxError(ValueError):
+    """A malformed VMT: ``file:line:col: expected ...``."""
+
+    def __init__(self, path: str, line: int, column: int, expected: str, found: str | None = None):
+        self.path = path
+        self.line = line
+        self.column = column
+        self.expected = expected
+        self.found = found
+        msg = f"{path}:{line}:{column}: expected {expected}"
+        if found is not None:
+            msg += f", found {found}"
+        super().__init__(msg)
+
+
+@dataclass(slots=True)
+class KVNode:
+    """One key: a leaf (``value`` is a str) or a block (``value`` is a list of KVNode)."""
+
+    key: str
+    value: str | list[KVNode]
+    line: int
+    column: int
+    file: str = ""
+    condition: str | None = None  # "[$X360]"-style conditional on the key, kept for evaluation
+    origin: str = ""  # e.g. "patch insert" when a patch put it there
+
+    @property
+    def is_block(self) -> bool:
+        return isinstance(self.value, list)
+
+    @property
+    def name(self) -> str:
+        """The case-folded key (``FindKey`` is case-insensitive)."""
+        return self.key.lower()
+
+    @property
+    def children(self) -> list[KVNode]:
+        return self.value if isinstance(self.value, list) else []
+
+    def find(self, name: str) -> KVNode | None:
+        """First child called ``name`` (case-insensitive), as ``KeyValues::FindKey``."""
+        name = name.lower()
+        for child in self.children:
+            if child.key.lower() == name:
+                return child
+        return None
+
+    def copy(self) -> KVNode:
+        value = [c.copy() for c in self.value] if isinstance(self.value, list) else self.value
+        return KVNode(self.key, value, self.line, self.column, self.file, self.condition, self.origin)
+
+    @property
+    def where(self) -> str:
+        return f"{self.file}:{self.line}"
+
+
+@dataclass
+class KVDocument:
+    path: str
+    roots: list[KVNode] = field(default_factory=list)
+    directives: list[tuple[str, str, int, int]] = field(default_factory=list)  # (#base|#include, path, l, c)
+    diagnostics: list[VMTSyntaxError] = field(default_factory=list)
+
+
+def decode(data: bytes) -> str:
+    """Bytes of a KeyValues file to text: BOMs handled, cut at NUL, undecodable bytes replaced."""
+    if data[:2] == b"\xff\xfe":
+        text = data[2:].decode("utf-16-le", errors="replace")
+    else:
+        if data[:3] == b"\xef\xbb\xbf":
+            data = data[3:]
+        text = data.decode("utf-8", errors="replace")
+    nul = text.find("\x00")
+    return text if nul < 0 else text[:nul]
+
+
+class _Tokens:
+    """The token stream of one text, with line/column lookup."""
+
+    __slots__ = ("items", "i", "newlines", "path", "diagnostics")
+
+    def __init__(self, text: str, path: str, diagnostics: list[VMTSyntaxError]):
+        self.path = path
+        self.diagnostics = diagnostics
+        self.newlines = [m.start() for m in re.finditer("\n", text)]
+        items: list[tuple[int, str, int, bool, bool]] = []  # kind, text, pos, quoted, conditional
+        append = items.append
+        for m in _TOKEN.finditer(text):
+            kind = m.lastgroup
+            if kind == "ws" or kind == "lc":
+                continue
+            tok = m.group()
+            pos = m.start()
+            if kind == "bc":
+                if not tok.endswith("*/") or len(tok) < 4:
+                    self.error(pos, "'*/' to close the comment", "end of file")
+                continue
+            if kind == "br":
+                append((_OPEN if tok == "{" else _CLOSE, tok, pos, False, False))
+            elif kind == "q":
+                if len(tok) < 2 or not tok.endswith('"'):
+                    self.error(pos, "a closing '\"' for the string opened here", "end of file")
+                    body = tok[1:]
+                else:
+                    body = tok[1:-1]
+                append((_STR, self._limit(body, pos), pos, True, False))
+            else:
+                b = tok.find("[")
+                cond = b >= 0 and "]" in tok[b + 1 :]
+                append((_STR, self._limit(tok, pos), pos, False, cond))
+        self.items = items
+        self.i = 0
+
+    def _limit(self, tok: str, pos: int) -> str:
+        if len(tok) > TOKEN_LIMIT:
+            self.error(pos, f"a token of at most {TOKEN_LIMIT} characters", f"{len(tok)} (cut)")
+            return tok[:TOKEN_LIMIT]
+        return tok
+
+    def linecol(self, pos: int) -> tuple[int, int]:
+        n = bisect_right(self.newlines, pos - 1) if pos else 0
+        start = self.newlines[n - 1] + 1 if n else 0
+        return n + 1, pos - start + 1
+
+    def error(self, pos: int, expected: str, found: str | None = None) -> None:
+        line, col = self.linecol(pos)
+        self.diagnostics.append(VMTSyntaxError(self.path, line, col, expected, found))
+
+    def next(self):
+        if self.i >= len(self.items):
+            return None
+        tok = self.items[self.i]
+        self.i += 1
+        return tok
+
+    def peek(self):
+        return self.items[self.i] if self.i < len(self.items) else None
+
+    @property
+    def end(self) -> int:
+        return self.items[-1][2] + len(self.items[-1][1]) if self.items else 0
+
+
+def _describe(tok) -> str:
+    if tok is None:
+        return "end of file"
+    text = tok[1] if len(tok[1]) <= 40 else tok[1][:37] + "..."
+    return f"'{text}'" if not tok[3] else f'"{text}"'
+
+
+def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> None:
+    """``RecursiveLoadFromBuffer``: fill ``owner.value`` until its ``}`` or an error."""
+    children: list[KVNode] = owner.value  # type: ignore[assignment]
+    path = toks.path
+    ol, oc = toks.linecol(open_pos)
+    while True:
+        name = toks.next()
+        if name is None:
+            toks.error(toks.end, f"'}}' to close '{owner.key}' opened at {ol}:{oc}", "end of file")
+            return
+        kind, text, pos, quoted, _ = name
+        if kind == _CLOSE:
+            return
+        if quoted and not text:
+            toks.error(pos, "a key name", 'an empty ""')
+            return
+        if kind == _OPEN:
+            # The engine takes an unquoted '{' as a key *named* "{" (l12gmetal.vmt): say so, go on.
+            toks.error(pos, "a key name", "'{'")
+        value = toks.next()
+        cond = None
+        if value is not None and value[4]:
+            cond = value[1]
+            value = toks.next()
+        if value is None:
+            toks.error(toks.end, f"a value or '{{' after key '{text}'", "end of file")
+            return
+        if value[0] == _CLOSE:
+            toks.error(value[2], f"a value or '{{' after key '{text}'", "'}'")
+            return
+        line, col = toks.linecol(pos)
+        if value[0] == _OPEN:
+            if depth >= MAX_DEPTH:
+                raise VMTSyntaxError(path, line, col, f"at most {MAX_DEPTH} nested blocks")
+            node = KVNode(text, [], line, col, path, cond)
+            children.append(node)
+            _parse_block(toks, node, value[2], depth + 1)
+            continue
+        if cond is not None:
+            toks.error(value[2], f"a value right after key '{text}'", f"the conditional {cond}")
+            return
+        peek = toks.peek()
+        if peek is not None and peek[4]:
+            cond = peek[1]
+            toks.i += 1
+        children.append(KVNode(text, value[1], line, col, path, cond))
+
+
+def parse(text: str, path: str = "<string>", *, strict: bool = False) -> KVDocument:
+    """Parse KeyValues text (``str``; use ``decode`` for bytes) the engine's way."""
+    doc = KVDocument(path)
+    toks = _Tokens(text, path, doc.diagnostics)
+    while True:
+        tok = toks.next()
+        if tok is None:
+            break
+        kind, name, pos, quoted, _ = tok
+        if quoted and not name:
+            toks.error(pos, "a root key name", 'an empty ""')
+            break
+        if kind == _STR and not quoted and name.lower() in ("#include", "#base"):
+            target = toks.next()
+            if target is None or target[0] != _STR or not target[1]:
+                toks.error(pos, f"a file name after {name}", _describe(target))
+                if target is not None and target[0] != _STR:
+                    toks.i -= 1
+                continue
+            line, col = toks.linecol(pos)
+            doc.directives.append((name.lower(), target[1], line, col))
+            continue
+        line, col = toks.linecol(pos)
+        root = KVNode(name, [], line, col, path)
+        brace = toks.next()
+        if brace is not None and brace[4]:
+            root.condition = brace[1]
+            brace = toks.next()
+        doc.roots.append(root)
+        if brace is not None and brace[0] == _OPEN:
+            _parse_block(toks, root, brace[2], 1)
+        else:
+            toks.error(brace[2] if brace else toks.end, f"'{{' after '{name}'", _describe(brace))
+    if strict and doc.diagnostics:
+        raise doc.diagnostics[0]
+    return doc
