@@ -3,6 +3,10 @@
 Pixels are stored as decoded from the file (sRGB-encoded for base textures, raw data for the
 others), float32, unpremultiplied RGBA, shape (frames, height, width, 4), row 0 = top of the
 image as stored in the VTF (V = 0 at the top, as in the engine's D3D convention).
+
+Cubemaps (VTF ENVMAP flag) also carry ``cube_faces``, float32 (frames, 6, H, W, 4) in the
+Source face order right (+X), left (-X), back (+Y), front (-Y), up (+Z), down (-Z);
+``pixels`` is then face 0 (a view, no copy).
 """
 
 from __future__ import annotations
@@ -25,6 +29,9 @@ class Texture:
     clamp_s: bool = False  # VTF CLAMPS flag
     clamp_t: bool = False  # VTF CLAMPT flag
     stand_in: bool = False  # the engine's substitute for a missing texture
+    flags: int = 0  # the raw VTF flags (0 for loose images and stand-ins)
+    srgb: bool = False  # the VTF SRGB flag (0x40); informational: the role decides (spec §2.14)
+    cube_faces: np.ndarray | None = None  # cubemaps: float32 (frames, 6, H, W, 4), see above
 
     @property
     def size(self) -> tuple[int, int]:
@@ -33,6 +40,10 @@ class Texture:
     @property
     def frames(self) -> int:
         return int(self.pixels.shape[0])
+
+    @property
+    def is_cubemap(self) -> bool:
+        return self.cube_faces is not None
 
 
 def solid(path: str, role: str, colour_space: ColourSpace, rgba: tuple[float, ...]) -> Texture:
