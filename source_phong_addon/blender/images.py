@@ -1,0 +1,59 @@
+"""core ``Texture`` -> Blender image, without per-texel Python.
+
+Images are float buffers filled with one ``foreach_set`` from the decoded numpy array, holding
+the texels exactly as stored (full precision; no half floats on the GPU). Blender never
+converts an in-memory float buffer's colour space, and it would do so in a different order in
+each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes
+after the bilinear lookup, exactly as core.model does (material.py, ``srgb_decode``): every
+image is tagged Non-Color, and ``image["source_phong_colour_space"]`` records the role's space.
+Alpha is channel-packed (never premultiplied: it carries the Phong mask or exponent data, not
+coverage). A file used by several materials becomes one image.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.texture import Texture
+
+KEY = "source_phong_texture"
+
+
+def image_name(texture: Texture) -> str:
+    """A stable image name: the engine path (Blender names are limited to 63 characters)."""
+    name = texture.path or texture.source_file or texture.role
+    return name[-63:]
+
+
+def image_key(texture: Texture) -> str:
+    return f"{texture.source_file or texture.path}|{texture.colour_space}|{texture.size}"
+
+
+def texture_image(texture: Texture, frame: int = 0) -> Any:
+    """The bpy image of ``texture`` (created once per file and colour space, then shared)."""
+    import bpy
+
+    key = image_key(texture)
+    name = image_name(texture)
+    for candidate in (bpy.data.images.get(name), *_images_by_key(bpy, key)):
+        if candidate is not None and candidate.get(KEY) == key:
+            return candidate
+    w, h = texture.size
+    img = bpy.data.images.new(name, width=w, height=h, alpha=True, float_buffer=True)
+    img.colorspace_settings.name = "Non-Color"  # values as stored; decode in nodes (see above)
+    img["source_phong_colour_space"] = texture.colour_space
+    img.alpha_mode = "CHANNEL_PACKED"
+    if hasattr(img, "use_half_precision"):
+        img.use_half_precision = False  # EEVEE would otherwise upload RGBA16F
+    # core textures store row 0 at the top (D3D); Blender's row 0 is the bottom.
+    px = np.ascontiguousarray(texture.pixels[frame % texture.frames][::-1], dtype=np.float32)
+    img.pixels.foreach_set(px.ravel())
+    img.update()
+    img[KEY] = key
+    return img
+
+
+def _images_by_key(bpy: Any, key: str) -> list[Any]:
+    return [im for im in bpy.data.images if im.get(KEY) == key]

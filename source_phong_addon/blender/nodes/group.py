@@ -1,0 +1,291 @@
+"""The "Source Phong" node group: the skin shader's per-pixel lighting as math nodes (spec §7).
+
+One group per :class:`Specialisation`; it holds only the nodes its features need, with
+constants folded while building (``Graph``). Inputs are the artist-facing parameters, the
+per-pixel texture samples (taken by the material around it, which owns the images) and one
+slot per local light; outputs are the linear colour and alpha the engine writes (spec §2.12).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .graph import Graph, Value, is_const
+from .specialise import Specialisation
+
+# Group input (name, socket type, default); defaults are the SDK runtime defaults (spec §1.1).
+_COLOR = "NodeSocketColor"
+_FLOAT = "NodeSocketFloat"
+_VECTOR = "NodeSocketVector"
+AMBIENT_FACES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")  # spec §2.4 register order
+
+
+def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
+    """The group's inputs for ``spec``, in order."""
+    s: list[tuple[str, str, Any]] = [("Normal", _VECTOR, (0.0, 0.0, 1.0))]
+    if spec.base:
+        s += [("Base Color", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Base Alpha", _FLOAT, 1.0)]
+    if spec.mask == "input":
+        s.append(("Phong Mask", _FLOAT, 1.0))
+    if spec.exponent_map:
+        s += [("Exponent Map", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Exponent Map Alpha", _FLOAT, 1.0)]
+    s.append(("Color", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # M.rgb, linear (spec §2.8)
+    if spec.alpha:
+        s.append(("Alpha", _FLOAT, 1.0))
+    if spec.blend_tint:
+        s.append(("Blend Tint Over Base", _FLOAT, 0.0))
+    s.append(("Phong Boost", _FLOAT, 1.0))
+    if spec.exponent == "constant":
+        s.append(("Phong Exponent", _FLOAT, 150.0))
+    elif spec.exponent == "factor":
+        s.append(("Phong Exponent Factor", _FLOAT, 0.0))
+    if spec.fresnel == "ranges":
+        s.append(("Fresnel Ranges", _VECTOR, (0.0, 0.5, 1.0)))
+    else:
+        s.append(("Fresnel", _FLOAT, 0.5))
+    if spec.tint == "constant":
+        s.append(("Phong Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)))
+    if spec.rim:
+        s += [("Rim Exponent", _FLOAT, 4.0), ("Rim Boost", _FLOAT, 1.0)]
+        if spec.rim_mask:
+            s.append(("Rim Mask", _FLOAT, 0.0))
+    if spec.envmap:
+        s += [("Envmap Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Envmap Fresnel", _FLOAT, 0.0)]
+        s += [("Envmap Mask", _FLOAT, 1.0)]
+    if spec.selfillum:
+        s += [("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Selfillum Mask", _FLOAT, 0.0)]
+    for face in AMBIENT_FACES:
+        s.append((f"Ambient {face}", _COLOR, (0.0, 0.0, 0.0, 1.0)))
+    for i, kind in enumerate(spec.lights):
+        s.append((f"Light {i} Color", _COLOR, (0.0, 0.0, 0.0, 1.0)))  # engine units, C_i
+        if kind == "sun":
+            s.append((f"Light {i} Direction", _VECTOR, (0.0, 0.0, -1.0)))
+        else:
+            s.append((f"Light {i} Position", _VECTOR, (0.0, 0.0, 0.0)))
+            s.append((f"Light {i} Attenuation", _VECTOR, (0.0, 0.0, 1.0)))  # a0, a1, a2
+        if kind == "spot":
+            s.append((f"Light {i} Direction", _VECTOR, (0.0, 0.0, -1.0)))
+            s.append((f"Light {i} Cone", _VECTOR, (0.0, 1.0, 1.0)))  # cos φ/2, 1/(cosθ/2-cosφ/2), falloff
+    return s
+
+
+def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, bool]] | None = None) -> Any:
+    """The node group for ``spec``: reused when it exists (same specialisation, same datablock).
+
+    ``images``: role -> (bpy image, clamp) for the textures sampled inside the group (warps,
+    envmap); their names are part of ``spec``.
+    """
+    existing = bpy.data.node_groups.get(spec.name)
+    if existing is not None and existing.get("source_phong_spec") == repr(spec):
+        return existing
+    tree = bpy.data.node_groups.new(spec.name, "ShaderNodeTree")
+    tree["source_phong_spec"] = repr(spec)
+    for name, socket_type, default in interface(spec):
+        item = tree.interface.new_socket(name, in_out="INPUT", socket_type=socket_type)
+        item.default_value = default
+    tree.interface.new_socket("Color", in_out="OUTPUT", socket_type=_COLOR)
+    tree.interface.new_socket("Alpha", in_out="OUTPUT", socket_type=_FLOAT)
+    _ShaderBody(tree, spec, images or {}, bpy).build()
+    return tree
+
+
+class _ShaderBody:
+    def __init__(self, tree: Any, spec: Specialisation, images: dict[str, Any], bpy: Any):
+        self.g = Graph(tree)
+        self.spec = spec
+        self.images = images
+        self.bpy = bpy
+        self.inp = self.g.node("NodeGroupInput")
+        self.out = self.g.node("NodeGroupOutput")
+        self.geo = None
+
+    def input(self, name: str) -> Any:
+        return self.inp.outputs[name]
+
+    def maybe(self, name: str, fallback: Value) -> Value:
+        return self.inp.outputs[name] if name in self.inp.outputs else fallback
+
+    def geometry(self) -> Any:
+        if self.geo is None:
+            self.geo = self.g.node("ShaderNodeNewGeometry")
+        return self.geo
+
+    def ambient_cube(self, n: Value) -> Value:
+        """spec §2.4 AmbientCube(n) = Σ n_a² · (n_a ≥ 0 ? A[+a] : A[−a])."""
+        g = self.g
+        comps = g.separate(n)
+        total: Value = (0.0, 0.0, 0.0)
+        for axis, c in enumerate(comps):
+            positive = self.input(f"Ambient {AMBIENT_FACES[2 * axis]}")
+            negative = self.input(f"Ambient {AMBIENT_FACES[2 * axis + 1]}")
+            side = g.math("GREATER_THAN", c, 0.0)  # n_a = 0 has weight 0, so > equals ≥
+            face = g.vlerp(negative, positive, side)
+            total = g.vadd(total, g.vscale(face, g.mul(c, c)))
+        return total
+
+    def texture(self, role: str, vector: Value) -> Any:
+        """Sample the group's own (warp) image; ``images[role]`` = (image, clamp)."""
+        g = self.g
+        image, clamp = self.images[role]
+        node = g.node("ShaderNodeTexImage", interpolation="Linear", extension="EXTEND" if clamp else "REPEAT")
+        node.image = image
+        g.feed(node.inputs["Vector"], vector)
+        return node.outputs["Color"]
+
+    def build(self) -> None:
+        g, spec = self.g, self.spec
+        geo = self.geometry()
+        P = geo.outputs["Position"]
+        V = geo.outputs["Incoming"]  # spec §2.1: V = normalize(E - P); Incoming is unit, towards the eye
+        N = self.input("Normal")
+        base: Value = self.input("Base Color") if spec.base else (1.0, 1.0, 1.0)
+        base_a: Value = self.input("Base Alpha") if spec.base else 1.0
+        mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
+        e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
+        e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
+
+        # spec §2.3 Fresnel ranges
+        NdV = g.dot(N, V)
+        f = g.sub(1.0, NdV, clamp=True)
+        f2 = g.mul(f, f)
+        if spec.fresnel == "ranges":
+            x, y, z = g.separate(self.input("Fresnel Ranges"))
+            gg = g.sub(f2, 0.5)
+            lower = g.mul(g.sub(y, x), 2.0)
+            upper = g.mul(g.sub(z, y), 2.0)
+            slope = g.lerp(lower, upper, g.math("GREATER_THAN", gg, 0.0))
+            F = g.add(y, g.mul(gg, slope))
+        else:
+            F = self.input("Fresnel")
+        R = g.vmath("SUBTRACT", g.vscale(N, g.mul(NdV, 2.0)), V)
+
+        # spec §2.5 exponent
+        e_r = g.separate(e_rgb)[0] if spec.exponent_map else 1.0
+        if spec.exponent == "constant":
+            k = self.input("Phong Exponent")
+        elif spec.exponent == "factor":
+            k = g.add(1.0, g.mul(self.input("Phong Exponent Factor"), e_r))
+        else:
+            k = g.add(1.0, g.mul(149.0, e_r))
+
+        # spec §2.6 tint
+        if spec.tint == "none":
+            Tn: Value = (1.0, 1.0, 1.0)
+        elif spec.tint == "constant":
+            Tn = self.input("Phong Tint")
+        else:
+            e_g = g.separate(e_rgb)[1] if spec.exponent_map else 1.0
+            Tn = g.vlerp((1.0, 1.0, 1.0), base, e_g)
+
+        # spec §2.4, §2.7: local lights
+        D = self.ambient_cube(N)
+        S: Value = (0.0, 0.0, 0.0)
+        Rm: Value = (0.0, 0.0, 0.0)
+        kr = self.input("Rim Exponent") if spec.rim else 4.0
+        for i, kind in enumerate(spec.lights):
+            Cl, L = self.light(i, kind, P)
+            NL_raw = g.dot(N, L)
+            h = g.saturate(g.add(g.mul(NL_raw, 0.5), 0.5))
+            if spec.lightwarp:
+                warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
+                w = g.vscale(warp, 2.0)
+            else:
+                w = g.mul(h, h)
+            D = g.vadd(D, g.vmul(Cl, w))
+            LR = g.saturate(g.dot(R, L))
+            NL = g.saturate(NL_raw)
+            s = g.math("POWER", LR, k)
+            if spec.phongwarp:
+                # engine v = F, top-down; Blender's v runs bottom-up (core.texture.sample)
+                warp = self.texture("phongwarp", g.combine(s, g.sub(1.0, F), 0.0))
+                s3: Value = g.vscale(warp, s)
+            else:
+                s3 = s
+            if spec.phongwarp:
+                S = g.vadd(S, g.vmul(g.vscale(Cl, NL), s3))
+            else:
+                S = g.vadd(S, g.vscale(Cl, g.mul(s, NL)))
+            if spec.rim:
+                Rm = g.vadd(Rm, g.vscale(Cl, g.mul(g.math("POWER", LR, kr), NL)))
+
+        # spec §2.11 envmap (mask before Fresnel)
+        env: Value = (0.0, 0.0, 0.0)
+        if spec.envmap:
+            em = self.input("Envmap Mask")
+            fres = g.lerp(1.0, F, self.input("Envmap Fresnel"))
+            cube = self.environment(R)
+            env = g.vmul(g.vmul(cube, self.input("Envmap Tint")), g.mul(fres, em))
+
+        # spec §2.8 mask, Fresnel, boost
+        if not spec.phongwarp:
+            mask = g.mul(mask, F)
+        S = g.vscale(S, g.mul(mask, self.input("Phong Boost")))
+
+        # spec §2.8-2.9 albedo, self-illumination
+        M = self.input("Color")
+        if spec.blend_tint:
+            tinted = g.vlerp(g.vmul(base, M), M, self.input("Blend Tint Over Base"))
+            albedo = g.vlerp(base, tinted, base_a)
+        else:
+            albedo = g.vmul(base, M)
+        Dc = g.vmul(albedo, D)
+        if spec.selfillum:
+            lit = g.vmul(self.input("Selfillum Tint"), albedo)
+            Dc = g.vlerp(Dc, lit, self.input("Selfillum Mask"))
+            Dc = g.vmath("MAXIMUM", Dc, (0.0, 0.0, 0.0))
+
+        # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
+        if spec.rim:
+            F4 = g.mul(f2, f2)
+            rim_mask = g.lerp(1.0, e_a, self.input("Rim Mask")) if spec.rim_mask else 1.0
+            rmul = g.mul(rim_mask, F4)
+            S = g.vmath("MAXIMUM", S, g.vscale(Rm, rmul))
+            Nz = g.separate(N)[2]
+            gate = g.saturate(g.mul(rmul, Nz))
+            S = g.vadd(S, g.vscale(self.ambient_cube(V), g.mul(self.input("Rim Boost"), gate)))
+
+        # spec §2.12 combine
+        color = g.vadd(g.vadd(g.vmul(S, Tn), env), Dc)
+        if spec.alpha:
+            Ma = self.input("Alpha")
+            alpha = Ma if (spec.selfillum or spec.blend_tint or spec.bamask_alpha) else g.mul(base_a, Ma)
+        else:
+            alpha = 1.0
+        g.feed(self.out.inputs["Color"], color)
+        g.feed(self.out.inputs["Alpha"], alpha)
+
+    def light(self, i: int, kind: str, P: Any) -> tuple[Value, Value]:
+        """(C_i · att_i, L_i) for one light slot (spec §3)."""
+        g = self.g
+        color = self.input(f"Light {i} Color")
+        if kind == "sun":
+            # spec §3 puts a directional light 10000 units from the lighting origin; at model
+            # scale that is L = -dir within 1e-4, and core.lights uses -dir exactly: so do we.
+            L = g.vscale(g.vmath("NORMALIZE", self.input(f"Light {i} Direction")), -1.0)
+            return color, L  # att = 1 for directional lights
+        to_light = g.vmath("SUBTRACT", self.input(f"Light {i} Position"), P)
+        d = g.vmath("LENGTH", to_light)
+        L = g.vmath("NORMALIZE", to_light)
+        a0, a1, a2 = g.separate(self.input(f"Light {i} Attenuation"))
+        att = g.math("DIVIDE", 1.0, g.add(g.add(a0, g.mul(a1, d)), g.mul(a2, g.mul(d, d))))
+        if kind == "spot":
+            cos_outer, inv_range, falloff = g.separate(self.input(f"Light {i} Cone"))
+            cos_angle = g.dot(self.input(f"Light {i} Direction"), g.vscale(L, -1.0))
+            t = g.math("MAXIMUM", g.mul(g.sub(cos_angle, cos_outer), inv_range), 1e-4)
+            att = g.mul(att, g.saturate(g.math("POWER", t, falloff)))
+        return g.vscale(color, att), L
+
+    def environment(self, R: Value) -> Value:
+        g = self.g
+        node = g.node("ShaderNodeTexEnvironment", interpolation="Linear")
+        node.image = self.images["envmap"][0]
+        g.feed(node.inputs["Vector"], R)
+        return node.outputs["Color"]
+
+
+def node_count(tree: Any) -> int:
+    return len(tree.nodes)
+
+
+def is_constant(v: Value) -> bool:
+    return is_const(v)

@@ -1,0 +1,251 @@
+"""SourceMaterial + textures -> a Blender material around a shared "Source Phong" group.
+
+The material owns what is per material: the images and their UV lookups, the tangent-space
+normal (from the mesh's UV map), the parameter values on the group node, the light drivers
+and (for the render harness) the G-buffer AOVs. The group owns the lighting (group.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from ...core.ambient_cube import AmbientCube
+from ...core.params import SourceMaterial
+from ...core.texture import Texture
+from .. import images as images_mod
+from .graph import Graph, Value
+from .group import build_group
+from .specialise import Specialisation, specialise
+
+# G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
+# written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
+GBUFFER_AOVS = ("sp_pos_hi", "sp_pos_lo", "sp_nrm_hi", "sp_nrm_lo", "sp_uv_hi", "sp_uv_lo")
+HI_STEP = 1.0 / 256.0
+
+
+def exponent_constant(m: SourceMaterial) -> float:
+    """k when it is one value for the whole material (spec §2.5)."""
+    e = m.exponent
+    if m.fastpath:
+        return max(e.value, 0.0)
+    if e.source == "factor" or e.factor != 0.0:
+        return 1.0 + e.factor  # no exponent texture: white stand-in, e.r = 1
+    if e.source == "texture":
+        return 150.0 if not (e.value == e.value) else float(e.value)  # nan -> white stand-in: 150
+    return float(e.value)
+
+
+def build_material(
+    material: SourceMaterial,
+    textures: Mapping[str, Texture],
+    *,
+    lights: Sequence[Any] = (),
+    light_kinds: Sequence[str] | None = None,
+    ambient: AmbientCube | None = None,
+    gbuffer: bool = False,
+    uber: bool = False,
+    name: str | None = None,
+) -> Any:
+    """A new Blender material in Source-exact mode.
+
+    ``lights``: Blender light objects bound by drivers to the light slots (at most 4);
+    ``light_kinds`` instead gives slot kinds without binding (e.g. for snapshots).
+    ``ambient``: the 6-colour ambient cube (default black). ``gbuffer`` adds the AOVs the
+    render harness reads. ``uber`` uses the full group (for comparison).
+    """
+    import bpy
+
+    kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
+    tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
+    group_images: dict[str, tuple[Any, bool]] = {}
+    for role in ("lightwarp", "phongwarp"):
+        if role in tex and material.has(role):
+            t = tex[role]
+            group_images[role] = (images_mod.texture_image(t), t.clamp_s or role == "lightwarp")
+    spec = specialise(
+        material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber
+    )
+    group = build_group(spec, bpy, group_images)
+
+    mat = bpy.data.materials.new(name or _material_name(material))
+    mat.use_nodes = True
+    tree = mat.node_tree
+    tree.nodes.clear()
+    g = Graph(tree)
+    node = g.node("ShaderNodeGroup")
+    node.node_tree = group
+    node.name = "Source Phong"
+    mat["source_phong_group"] = group.name
+    mat["source_phong_path"] = material.path
+
+    uv = g.node("ShaderNodeUVMap").outputs["UV"]
+    sampled = {role: _image_lookup(g, tex[role], uv) for role in ("base", "bump", "exponent") if role in tex}
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
+    if "base" in sampled and tex["base"].colour_space == "sRGB":
+        base_rgb = srgb_decode(g, base_rgb)
+    bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
+
+    normal = _shading_normal(g, material, bump_rgb)
+    g.feed(node.inputs["Normal"], normal)
+    inputs = node.inputs
+    if spec.base:
+        g.feed(inputs["Base Color"], base_rgb)
+        g.feed(inputs["Base Alpha"], base_a)
+    mask: Value = base_a if material.mask_source == "base_alpha" else bump_a
+    if spec.mask == "input":
+        g.feed(inputs["Phong Mask"], mask)
+    if spec.exponent_map:
+        e_rgb, e_a = sampled["exponent"]
+        g.feed(inputs["Exponent Map"], e_rgb)
+        g.feed(inputs["Exponent Map Alpha"], e_a)
+    set_parameters(node, material, spec)
+    if spec.envmap:
+        em = g.lerp(base_a, mask, 1.0 if material.envmap.normalmap_alpha_mask else 0.0)  # spec §2.11
+        if material.invert_phong_mask:
+            em = g.sub(1.0, em)
+        g.feed(inputs["Envmap Mask"], em)
+
+    if ambient is not None:
+        from ..lights import set_ambient
+
+        set_ambient(node, ambient)
+    if lights:
+        from ..lights import bind_light
+
+        for slot, obj in enumerate(lights):
+            bind_light(node, slot, obj)
+
+    out = g.node("ShaderNodeOutputMaterial")
+    emit = g.node("ShaderNodeEmission")
+    tree.links.new(node.outputs["Color"], emit.inputs["Color"])
+    emit.inputs["Strength"].default_value = 1.0
+    shader = emit.outputs[0]
+    if spec.alpha:
+        transparent = g.node("ShaderNodeBsdfTransparent")
+        mix = g.node("ShaderNodeMixShader")
+        alpha = node.outputs["Alpha"]
+        if material.alpha_test:
+            alpha = g.math("GREATER_THAN", alpha, 0.5)  # $alphatestreference default (spec §1.1)
+        tree.links.new(alpha, mix.inputs[0])
+        tree.links.new(transparent.outputs[0], mix.inputs[1])
+        tree.links.new(shader, mix.inputs[2])
+        shader = mix.outputs[0]
+        if hasattr(mat, "surface_render_method"):
+            mat.surface_render_method = "BLENDED"  # EEVEE: exact blending, not dithered
+    tree.links.new(shader, out.inputs["Surface"])
+    if gbuffer:
+        add_gbuffer_aovs(g, normal, uv)
+    return mat
+
+
+def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
+    """Write the material's engine-effective values into the group node's inputs."""
+    inputs = node.inputs
+
+    def put(name: str, value: Any) -> None:
+        if name in inputs:
+            sock = inputs[name]
+            if isinstance(value, tuple) and len(sock.default_value) == 4:
+                value = (*value[:3], 1.0)
+            sock.default_value = value
+
+    put("Color", tuple(m.color))
+    put("Alpha", float(m.alpha))
+    put("Blend Tint Over Base", float(m.blend_tint_color_over_base))
+    put("Phong Boost", float(m.boost))
+    put("Phong Exponent", exponent_constant(m))
+    put("Phong Exponent Factor", float(m.exponent.factor))
+    put("Fresnel Ranges", tuple(m.fresnel_ranges))
+    put("Fresnel", float(m.fresnel_ranges[1]))
+    if m.tint is not None:
+        put("Phong Tint", tuple(m.tint))
+    put("Rim Exponent", float(m.rim.exponent))
+    put("Rim Boost", float(m.rim.boost))
+    put("Rim Mask", float(m.rim.mask))
+    if m.envmap is not None:
+        put("Envmap Tint", tuple(m.envmap.tint))
+        put("Envmap Fresnel", float(m.envmap.fresnel))
+    if m.selfillum is not None:
+        put("Selfillum Tint", tuple(m.selfillum.tint))
+
+
+SRGB_GROUP = "Source Phong sRGB decode"
+
+
+def srgb_decode(g: Graph, rgb: Any) -> Any:
+    """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), via a shared group."""
+    import bpy
+
+    group = bpy.data.node_groups.get(SRGB_GROUP)
+    if group is None:
+        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
+        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
+        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+        sg = Graph(group)
+        inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
+        sep = sg.node("ShaderNodeSeparateColor")
+        sg.links.new(inp.outputs[0], sep.inputs[0])
+        comb = sg.node("ShaderNodeCombineColor")
+        for i in range(3):
+            c = sep.outputs[i]
+            low = sg.math("DIVIDE", c, 12.92)
+            high = sg.math("POWER", sg.math("DIVIDE", sg.add(c, 0.055), 1.055), 2.4)
+            sg.feed(comb.inputs[i], sg.lerp(low, high, sg.math("GREATER_THAN", c, 0.04045)))
+        sg.links.new(comb.outputs[0], out.inputs[0])
+    node = g.node("ShaderNodeGroup")
+    node.node_tree = group
+    g.links.new(rgb, node.inputs[0])
+    return node.outputs[0]
+
+
+def _image_lookup(g: Graph, texture: Texture, uv: Any) -> tuple[Any, Any]:
+    node = g.node("ShaderNodeTexImage", interpolation="Linear")
+    node.image = images_mod.texture_image(texture)
+    node.extension = "EXTEND" if (texture.clamp_s and texture.clamp_t) else "REPEAT"
+    g.links.new(uv, node.inputs["Vector"])
+    return node.outputs["Color"], node.outputs["Alpha"]
+
+
+def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
+    """spec §2.2: bump-mapped N, or the interpolated vertex normal (no bump, bamask, fastpath)."""
+    if bump_rgb is None or m.fastpath or m.basemap_alpha_phong_mask:
+        return g.node("ShaderNodeNewGeometry").outputs["Normal"]
+    # Source normal maps are DirectX-style (green = -V in Blender's UV space): flip green for
+    # Blender's OpenGL-style tangent frame (spec §8 Q6).
+    sep = g.node("ShaderNodeSeparateColor")
+    g.links.new(bump_rgb, sep.inputs[0])
+    comb = g.node("ShaderNodeCombineColor")
+    g.links.new(sep.outputs[0], comb.inputs[0])
+    g.feed(comb.inputs[1], g.sub(1.0, sep.outputs[1]))
+    g.links.new(sep.outputs[2], comb.inputs[2])
+    nmap = g.node("ShaderNodeNormalMap", space="TANGENT")
+    g.links.new(comb.outputs[0], nmap.inputs["Color"])
+    return nmap.outputs["Normal"]
+
+
+def add_gbuffer_aovs(g: Graph, normal: Any, uv: Any) -> None:
+    """World position, the shading normal the group used, UV (hi/lo pairs) and coverage."""
+    pos = g.node("ShaderNodeNewGeometry").outputs["Position"]
+    for prefix, vec in (("sp_pos", pos), ("sp_nrm", normal), ("sp_uv", uv)):
+        hi = g.vmath("SNAP", vec, (HI_STEP, HI_STEP, HI_STEP))
+        lo = g.vmath("SCALE", g.vmath("SUBTRACT", vec, hi), scale=256.0)
+        for suffix, value in (("hi", hi), ("lo", lo)):
+            aov = g.node("ShaderNodeOutputAOV")
+            aov.aov_name = f"{prefix}_{suffix}"
+            if prefix == "sp_uv" and suffix == "hi":
+                # coverage rides in the third channel of the UV (UV's own z is 0)
+                x, y, _ = g.separate(value)
+                value = g.combine(x, y, 1.0)
+            g.links.new(value, aov.inputs["Color"])
+
+
+def _kind(obj: Any) -> str:
+    from ..lights import slot_kind
+
+    return slot_kind(obj)
+
+
+def _material_name(m: SourceMaterial) -> str:
+    stem = m.path.replace("\\", "/").rsplit("/", 1)[-1]
+    return stem[:-4] if stem.lower().endswith(".vmt") else stem or "Source Phong material"

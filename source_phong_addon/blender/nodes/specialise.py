@@ -1,0 +1,142 @@
+"""Which "static combo" a material + scene needs: the structural features of its node group.
+
+Like the engine's shader combos (spec §1.2, §2), the features decide which nodes exist; the
+parameter *values* (boost, ranges, tint, exponent, rim ...) are group inputs, so materials that
+differ only in values share one node-group datablock.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+from ...core.params import SourceMaterial
+
+LightKind = Literal["point", "spot", "sun"]
+MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
+
+
+@dataclass(frozen=True)
+class Specialisation:
+    lights: tuple[str, ...] = ()  # one slot per light that feeds the group, by kind
+    base: bool = False  # a base texture feeds "Base Color"/"Base Alpha" (else white, spec §7 step 1)
+    mask: Literal["one", "input"] = "one"  # Phong mask: 1 (flat stand-in) or the "Phong Mask" input
+    exponent: Literal["constant", "texture", "factor"] = "constant"  # spec §2.5 (fastpath -> constant)
+    exponent_map: bool = False  # the exponent texture feeds the group (k, albedo tint or rim mask)
+    fresnel: Literal["ranges", "constant"] = "ranges"  # x = y = z folds F to one value (spec §2.3)
+    tint: Literal["none", "constant", "albedo"] = "constant"  # spec §2.6
+    rim: bool = False
+    rim_mask: bool = False
+    lightwarp: str = ""  # image name of the light warp ("" = none)
+    phongwarp: str = ""
+    envmap: str = ""
+    selfillum: bool = False
+    blend_tint: bool = False
+    bamask_alpha: bool = False  # alpha = M.a (spec §2.12: bamask, selfillum or blendtint)
+    alpha: bool = False  # the material emits alpha (mix with Transparent)
+    uber: bool = False
+
+    @property
+    def name(self) -> str:
+        """'Source Phong <features> <hash>', stable across sessions (Blender names <= 63 chars)."""
+        digest = hashlib.sha1(repr(sorted(asdict(self).items())).encode()).hexdigest()[:6]
+        if self.uber:
+            return f"Source Phong uber L{len(self.lights)} {digest}"
+        parts = ["L" + "".join(k[:2] for k in self.lights) if self.lights else "L0"]
+        parts.append({"constant": "kc", "texture": "ktex", "factor": "kfac"}[self.exponent])
+        if self.fresnel == "constant":
+            parts.append("Fc")
+        for flag, label in (
+            (self.rim, "rim"),
+            (self.lightwarp, "lw"),
+            (self.phongwarp, "pw"),
+            (self.envmap, "env"),
+            (self.selfillum, "si"),
+            (self.alpha, "a"),
+        ):
+            if flag:
+                parts.append(label)
+        return f"Source Phong {' '.join(parts)} {digest}"[:63]
+
+
+def specialise(
+    material: SourceMaterial,
+    lights: Sequence[str] = ("point",),
+    images: Mapping[str, str] | None = None,
+    uber: bool = False,
+) -> Specialisation:
+    """The features ``material`` needs with ``lights`` (kinds, in slot order).
+
+    ``images`` maps texture role -> Blender image name, for the roles sampled inside the group
+    (light warp, phong warp, envmap), so that a different warp texture is a different group.
+    """
+    if len(lights) > MAX_LIGHTS:
+        raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
+    for kind in lights:
+        if kind not in ("point", "spot", "sun"):
+            raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
+    images = dict(images or {})
+    m = material
+    fast = m.fastpath
+    if fast or m.exponent.source in ("constant", "fastpath"):
+        exponent = "constant"
+    elif m.exponent.source == "factor" or m.exponent.factor != 0.0:
+        exponent = "factor"
+    else:
+        exponent = "texture"
+    has_exp = m.has("exponent") and not fast
+    if exponent != "constant" and not has_exp:
+        exponent = "constant"  # white stand-in: k = 1 + 149 (or 1 + factor), one value (spec §2.5)
+    tint = "none" if fast else ("albedo" if m.tint is None else "constant")
+    if tint == "constant" and tuple(m.tint) == (1.0, 1.0, 1.0) and not uber:
+        tint = "none"
+    x, y, z = m.fresnel_ranges
+    fresnel = "constant" if (x == y == z and not uber) else "ranges"
+    rim = m.rim.enabled and not fast
+    rim_mask = rim and m.rim.mask != 0.0 and has_exp
+    mask_input = m.mask_source != "flat_bump_alpha"
+    if uber:
+        return Specialisation(
+            lights=tuple(lights),
+            base=True,
+            mask="input",
+            exponent="texture" if exponent == "texture" else exponent,
+            exponent_map=True,
+            fresnel="ranges",
+            tint="albedo" if tint == "albedo" else "constant",
+            rim=True,
+            rim_mask=True,
+            lightwarp=images.get("lightwarp", ""),
+            phongwarp=images.get("phongwarp", ""),
+            envmap=images.get("envmap", "") if m.envmap is not None else "",
+            selfillum=m.selfillum is not None,
+            blend_tint=m.blend_tint_by_base_alpha,
+            bamask_alpha=m.basemap_alpha_phong_mask,
+            alpha=uses_alpha(m),
+            uber=True,
+        )
+    return Specialisation(
+        lights=tuple(lights),
+        base=m.has("base"),
+        mask="input" if mask_input else "one",
+        exponent=exponent,
+        exponent_map=has_exp and (exponent != "constant" or tint == "albedo" or rim_mask),
+        fresnel=fresnel,
+        tint=tint,
+        rim=rim,
+        rim_mask=rim_mask,
+        lightwarp=images.get("lightwarp", "") if m.has("lightwarp") else "",
+        phongwarp=images.get("phongwarp", "") if m.has("phongwarp") else "",
+        envmap=images.get("envmap", "") if (m.envmap is not None and m.has("envmap")) else "",
+        selfillum=m.selfillum is not None,
+        blend_tint=m.blend_tint_by_base_alpha,
+        bamask_alpha=m.basemap_alpha_phong_mask,
+        alpha=uses_alpha(m),
+    )
+
+
+def uses_alpha(m: SourceMaterial) -> bool:
+    """The engine blends or alpha-tests only with $translucent / $alphatest / $alpha < 1."""
+    return bool(m.translucent or m.alpha_test or m.alpha < 1.0)

@@ -1,0 +1,125 @@
+"""Render vs model, in the units the target is stated in: sRGB-encoded 8-bit levels.
+
+The model is evaluated on the render's own G-buffer (world position, the shading normal the
+group used, UV) with the scene's camera, lights and ambient cube, so the only differences left
+are the node group's arithmetic and the engine's float precision. Both sides are clamped to
+[0, 1] (LDR write, spec §2.12), sRGB-encoded and scaled to 0..255. Pixels on the silhouette
+(a 3 × 3 neighbourhood touching the background) are left out: there, one pixel centre sample
+of a curved surface is not comparable to anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.ambient_cube import AmbientCube
+from ..core.lights import light_from_dict
+from ..core.model import GBuffer, evaluate, linear_to_srgb
+from ..core.params import SourceMaterial
+from ..core.texture import Texture
+
+BOUND = 2.0  # issue 5: within 2/255 per channel on every non-silhouette pixel
+
+
+@dataclass(frozen=True)
+class Metrics:
+    pixels: int  # compared (interior) pixels
+    max: tuple[float, float, float]  # per channel, 8-bit sRGB levels
+    rmse: tuple[float, float, float]
+    p99: tuple[float, float, float]
+    worst_pixel: tuple[int, int]  # (row, col), row 0 at the top
+
+    @property
+    def max_all(self) -> float:
+        return float(max(self.max))
+
+    def passes(self, bound: float = BOUND) -> bool:
+        return self.pixels > 0 and self.max_all <= bound
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["max_all"] = self.max_all
+        return d
+
+    def summary(self) -> str:
+        return (f"max {self.max_all:.3f}/255 (R {self.max[0]:.3f} G {self.max[1]:.3f} B {self.max[2]:.3f}), "
+                f"rmse {max(self.rmse):.3f}, p99 {max(self.p99):.3f} on {self.pixels} px")
+
+
+def interior(coverage: np.ndarray) -> np.ndarray:
+    """Covered pixels whose 3 × 3 neighbourhood is fully covered (not on a silhouette)."""
+    cov = np.asarray(coverage) > 0.5
+    pad = np.pad(cov, 1, constant_values=False)
+    out = cov.copy()
+    h, w = cov.shape
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            out &= pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+    return out
+
+
+def to_8bit(linear_rgb: np.ndarray) -> np.ndarray:
+    """Clamp, sRGB-encode, 0..255 (float; no rounding, so errors below a level stay visible)."""
+    return linear_to_srgb(np.clip(np.asarray(linear_rgb, dtype=np.float64), 0.0, 1.0)) * 255.0
+
+
+def metrics(rendered: np.ndarray, expected: np.ndarray, mask: np.ndarray) -> Metrics:
+    """Per-channel max / RMSE / p99 of |rendered − expected| in 8-bit sRGB levels over ``mask``."""
+    diff = np.abs(to_8bit(rendered[..., :3]) - to_8bit(expected[..., :3]))
+    sel = diff[mask]
+    if sel.size == 0:
+        return Metrics(0, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0, 0))
+    worst = np.unravel_index(int(np.argmax(np.where(mask, diff.max(axis=-1), -1.0))), mask.shape)
+    return Metrics(
+        int(mask.sum()),
+        tuple(float(v) for v in sel.max(axis=0)),
+        tuple(float(v) for v in np.sqrt((sel**2).mean(axis=0))),
+        tuple(float(v) for v in np.percentile(sel, 99, axis=0)),
+        (int(worst[0]), int(worst[1])),
+    )
+
+
+def model_image(
+    material: SourceMaterial,
+    textures: Mapping[str, Texture],
+    layers: Mapping[str, np.ndarray],
+    scene: Mapping[str, Any],
+) -> tuple[np.ndarray, np.ndarray]:
+    """The model on the render's G-buffer: (linear rgb (H, W, 3), alpha (H, W))."""
+    cov = layers["Coverage"][..., 0]
+    gbuffer = GBuffer(
+        position=layers["Position"].astype(np.float64),
+        uv=layers["UV"].astype(np.float64),
+        normal=_unit(layers["Normal"].astype(np.float64)),
+        coverage=cov,
+    )
+    lights = [light_from_dict(d, f"lights[{i}]") for i, d in enumerate(scene["lights"])]
+    cube = AmbientCube(tuple(tuple(c) for c in scene["ambient_cube"]))
+    result = evaluate(material, textures, gbuffer, scene["camera"]["position"], lights, cube)
+    return np.asarray(result.rgb), np.asarray(result.alpha)
+
+
+def compare_layers(
+    material: SourceMaterial,
+    textures: Mapping[str, Texture],
+    layers: Mapping[str, np.ndarray],
+    scene: Mapping[str, Any],
+) -> tuple[Metrics, np.ndarray]:
+    """Metrics of a render against the model; also returns the model's premultiplied rgb."""
+    rgb, alpha = model_image(material, textures, layers, scene)
+    premultiplied = np.clip(rgb, 0.0, 1.0) * alpha[..., None]
+    beauty = layers["Beauty"]
+    return metrics(beauty[..., :3], premultiplied, interior(layers["Coverage"][..., 0])), premultiplied
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(n > 0, v / np.maximum(n, 1e-30), 0.0)
+
+
+def worst_of(results: Sequence[Metrics]) -> float:
+    return max((m.max_all for m in results), default=0.0)
