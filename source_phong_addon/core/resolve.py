@@ -413,8 +413,8 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
                 continue
             if name not in known:
                 warn(
-                    f"{ev.source}: {name} is not a VertexLitGeneric parameter; the engine ignores it "
-                    "(typo or another shader's key?)"
+                    f"{ev.source}: {name} is not a VertexLitGeneric parameter: no shader reads it "
+                    "(a variable for proxies, another shader's key, or a typo?)"
                 )
             elif name not in unsupported:
                 unsupported.append(name)
@@ -426,7 +426,7 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
         unsupported.extend(n for n in mat.flags if n not in INERT)
         warn(f"shader {mat.shader_name!r} is not VertexLitGeneric: only its base texture and $color are resolved")
     if mat.proxies:
-        unsupported.append("Proxies: " + ", ".join(p.name for p in mat.proxies))
+        unsupported.append("Proxies: " + ", ".join(p.name for p in mat.proxies if p.is_block))
         warn("Proxies are kept as data, not run: values they write at draw time are not applied")
 
     # --- effective params with their sources ---

@@ -283,6 +283,7 @@ class Proxy:
     name: str
     params: dict[str, str]
     line: int
+    is_block: bool = True  # a leaf where a proxy block belongs (malformed Proxies)
 
 
 @dataclass
@@ -565,7 +566,7 @@ def evaluate(
             for kv in p.children:
                 if not kv.is_block:
                     params.setdefault(kv.key.lower(), kv.value)
-            out.append(Proxy(p.key, params, p.line))
+            out.append(Proxy(p.key, params, p.line, p.is_block))
         mat.proxies = tuple(out)
     return mat
 
