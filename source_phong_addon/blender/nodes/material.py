@@ -64,12 +64,14 @@ def build_material(
             t = tex[role]
             group_images[role] = (images_mod.texture_image(t), t.clamp_s or role == "lightwarp")
     spec = specialise(
-        material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber
+        material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber,
+        roles=frozenset(tex),
     )
     group = build_group(spec, bpy, group_images)
 
     mat = bpy.data.materials.new(name or _material_name(material))
-    mat.use_nodes = True
+    if mat.node_tree is None or bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
     tree = mat.node_tree
     tree.nodes.clear()
     g = Graph(tree)
@@ -80,7 +82,10 @@ def build_material(
     mat["source_phong_path"] = material.path
 
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
-    sampled = {role: _image_lookup(g, tex[role], uv) for role in ("base", "bump", "exponent") if role in tex}
+    needed = {"base": True, "bump": not (material.fastpath or material.basemap_alpha_phong_mask)
+              or material.mask_source == "bump_alpha", "exponent": spec.exponent_map}
+    sampled = {role: _image_lookup(g, tex[role], uv) for role in ("base", "bump", "exponent")
+               if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
     if "base" in sampled and tex["base"].colour_space == "sRGB":
         base_rgb = srgb_decode(g, base_rgb)
@@ -96,7 +101,7 @@ def build_material(
     if spec.mask == "input":
         g.feed(inputs["Phong Mask"], mask)
     if spec.exponent_map:
-        e_rgb, e_a = sampled["exponent"]
+        e_rgb, e_a = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
         g.feed(inputs["Exponent Map"], e_rgb)
         g.feed(inputs["Exponent Map Alpha"], e_a)
     set_parameters(node, material, spec)

@@ -66,11 +66,14 @@ def specialise(
     lights: Sequence[str] = ("point",),
     images: Mapping[str, str] | None = None,
     uber: bool = False,
+    roles: frozenset[str] | set[str] | None = None,
 ) -> Specialisation:
     """The features ``material`` needs with ``lights`` (kinds, in slot order).
 
     ``images`` maps texture role -> Blender image name, for the roles sampled inside the group
     (light warp, phong warp, envmap), so that a different warp texture is a different group.
+    ``roles``: the texture roles actually decoded (default: every slot of the material); a
+    slot without a texture is the engine's stand-in, i.e. a constant (spec §1.1).
     """
     if len(lights) > MAX_LIGHTS:
         raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
@@ -79,6 +82,10 @@ def specialise(
             raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
     images = dict(images or {})
     m = material
+
+    def has(role: str) -> bool:
+        return m.has(role) and (roles is None or role in roles)
+
     fast = m.fastpath
     if fast or m.exponent.source in ("constant", "fastpath"):
         exponent = "constant"
@@ -86,7 +93,7 @@ def specialise(
         exponent = "factor"
     else:
         exponent = "texture"
-    has_exp = m.has("exponent") and not fast
+    has_exp = has("exponent") and not fast
     if exponent != "constant" and not has_exp:
         exponent = "constant"  # white stand-in: k = 1 + 149 (or 1 + factor), one value (spec §2.5)
     tint = "none" if fast else ("albedo" if m.tint is None else "constant")
@@ -96,7 +103,8 @@ def specialise(
     fresnel = "constant" if (x == y == z and not uber) else "ranges"
     rim = m.rim.enabled and not fast
     rim_mask = rim and m.rim.mask != 0.0 and has_exp
-    mask_input = m.mask_source != "flat_bump_alpha"
+    mask_source = m.mask_source
+    mask_input = (mask_source == "base_alpha" and has("base")) or (mask_source == "bump_alpha" and has("bump"))
     if uber:
         return Specialisation(
             lights=tuple(lights),
@@ -119,7 +127,7 @@ def specialise(
         )
     return Specialisation(
         lights=tuple(lights),
-        base=m.has("base"),
+        base=has("base"),
         mask="input" if mask_input else "one",
         exponent=exponent,
         exponent_map=has_exp and (exponent != "constant" or tint == "albedo" or rim_mask),
@@ -127,9 +135,9 @@ def specialise(
         tint=tint,
         rim=rim,
         rim_mask=rim_mask,
-        lightwarp=images.get("lightwarp", "") if m.has("lightwarp") else "",
-        phongwarp=images.get("phongwarp", "") if m.has("phongwarp") else "",
-        envmap=images.get("envmap", "") if (m.envmap is not None and m.has("envmap")) else "",
+        lightwarp=images.get("lightwarp", "") if has("lightwarp") else "",
+        phongwarp=images.get("phongwarp", "") if has("phongwarp") else "",
+        envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
         selfillum=m.selfillum is not None,
         blend_tint=m.blend_tint_by_base_alpha,
         bamask_alpha=m.basemap_alpha_phong_mask,

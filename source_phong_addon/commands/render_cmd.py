@@ -1,0 +1,107 @@
+"""``source-phong render MATERIAL.vmt|FOLDER``: headless render on a canonical scene.
+
+One VMT: writes OUT.exr (Beauty, Position, Normal, UV, Coverage) and OUT.json (the scene, in
+engine units: docs in harness/render.py). A FOLDER: renders every .vmt under it into OUT/ (one
+EXR + JSON each), writes OUT/contact_sheet.png and prints one accuracy line per material
+against the model (max / RMSE / p99 in 8-bit sRGB levels on non-silhouette pixels).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .. import cli
+
+HELP = "render a material (or every .vmt in a folder) headless on a canonical scene"
+
+
+def add_arguments(parser: argparse.ArgumentParser, *, folder: bool = True) -> None:
+    from ..harness.scenes import SCENES
+
+    parser.add_argument("path", help="a .vmt file" + (" or a folder of them" if folder else ""))
+    parser.add_argument("--scene", default="sphere", choices=SCENES, help="canonical scene (default sphere)")
+    parser.add_argument("--engine", default="cycles", choices=("cycles", "eevee"))
+    parser.add_argument("--mode", default="source", choices=("source",),
+                        help="source: the node group evaluates the engine's lighting (Source-exact)")
+    parser.add_argument("--samples", type=int, default=1, help="samples per pixel (1 = pixel centres)")
+    parser.add_argument("--resolution", type=int, default=64, help="square image size in pixels")
+    parser.add_argument("--out", default=None, help="OUT.exr (a folder for a folder input)")
+    parser.add_argument("--root", action="append", default=[], metavar="DIR", help="extra search root")
+    parser.add_argument("--game", metavar="DIR", help="a game folder with gameinfo.txt")
+    parser.add_argument("--profile", default="sdk2013-mp", help="engine profile (default sdk2013-mp)")
+    parser.add_argument("--uber", action="store_true", help="use the full (unspecialised) group")
+
+
+def check(args: argparse.Namespace) -> None:
+    if args.samples < 1:
+        raise cli.UsageError("--samples must be >= 1")
+    if not 4 <= args.resolution <= 4096:
+        raise cli.UsageError("--resolution must be between 4 and 4096")
+    if not Path(args.path).exists():
+        raise cli.UsageError(f"no such file or folder: {args.path}")
+
+
+def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:
+    from ..harness.compare import compare_layers
+    from ..harness.materials import load
+    from ..harness.render import render_material
+
+    material, textures, warnings = load(vmt, roots=args.root, game=args.game, profile=args.profile)
+    result = render_material(material, textures, scene_name=args.scene, engine=args.engine,
+                             samples=args.samples, resolution=args.resolution, out=out, uber=args.uber)
+    entry = {"material": str(vmt), "exr": str(result.exr), "json": str(result.json),
+             "node_group": result.scene["node_group"], "seconds": result.seconds, "warnings": warnings}
+    if compare:
+        metrics, _ = compare_layers(material, textures, result.layers, result.scene)
+        entry["metrics"] = metrics.as_dict()
+        entry["passes"] = metrics.passes()
+    entry["_beauty"] = result.layers["Beauty"]
+    return entry
+
+
+def run(args: argparse.Namespace) -> int:
+    check(args)
+    path = Path(args.path)
+    if path.is_file():
+        out = Path(args.out or path.with_suffix(".exr").name)
+        try:
+            entry = render_one(args, path, out, compare=False)
+        except (ValueError, OSError) as exc:
+            cli.emit(args, {"material": str(path), "error": str(exc)}, f"{path}: {exc}")
+            return cli.EXIT_FAILED
+        entry.pop("_beauty")
+        cli.emit(args, entry, f"{path}: wrote {entry['exr']} and {entry['json']} ({entry['node_group']})")
+        return cli.EXIT_OK
+    return run_folder(args, path)
+
+
+def run_folder(args: argparse.Namespace, folder: Path) -> int:
+    from ..harness.contact_sheet import contact_sheet, tile
+
+    out = Path(args.out or "out/render")
+    vmts = sorted(folder.rglob("*.vmt"))
+    if not vmts:
+        raise cli.UsageError(f"{folder}: no .vmt files")
+    entries, failed, tiles, lines = [], [], [], []
+    for vmt in vmts:
+        rel = vmt.relative_to(folder).with_suffix("")
+        target = out / (str(rel).replace("/", "__") + ".exr")
+        try:
+            entry = render_one(args, vmt, target, compare=True)
+        except Exception as exc:  # noqa: BLE001 - a batch goes on past a bad file and lists it
+            failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
+            lines.append(f"FAILED {rel}: {exc}")
+            continue
+        tiles.append(tile(entry.pop("_beauty")))
+        m = entry["metrics"]
+        verdict = "ok  " if entry["passes"] else "OVER"
+        lines.append(f"{verdict} {str(rel):48s} max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}"
+                     f"  p99 {max(m['p99']):.3f}  ({m['pixels']} px)")
+        entries.append(entry)
+    sheet = str(contact_sheet(tiles, out / "contact_sheet.png")) if tiles else None
+    payload = {"engine": args.engine, "scene": args.scene, "contact_sheet": sheet, "materials": entries,
+               "failed": failed}
+    text = "\n".join(lines + ([f"contact sheet: {sheet}"] if sheet else []))
+    cli.emit(args, payload, text)
+    return cli.EXIT_OK if not failed and all(e["passes"] for e in entries) else cli.EXIT_FAILED

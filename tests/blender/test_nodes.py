@@ -1,0 +1,226 @@
+"""The node compiler: specialisation (pruning), sharing, constant folding, snapshots, node types."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from source_phong_addon.core.params import Exponent, Rim, SourceMaterial, TextureSlot
+from source_phong_addon.core.texture import Texture
+
+SNAPSHOTS = Path(__file__).parent / "snapshots"
+SAMPLE_DIR = Path(__file__).resolve().parents[2] / "sample_vmts" / "materials" / "models" / "sample"
+DEPRECATED = {"ShaderNodeSeparateRGB", "ShaderNodeCombineRGB", "ShaderNodeMixRGB", "ShaderNodeSeparateHSV",
+              "ShaderNodeCombineHSV", "ShaderNodeBsdfVelvet"}
+KINDS = ("point", "sun", "spot")
+
+
+def _material(**kw) -> SourceMaterial:
+    slots = {r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw") for r in kw.pop("roles", ("base", "bump"))}
+    base = dict(path="t.vmt", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
+                exponent=Exponent("constant", 20.0), textures=slots)
+    base.update(kw)
+    return SourceMaterial(**base)
+
+
+def _textures(m: SourceMaterial) -> dict[str, Texture]:
+    rng = np.random.default_rng(1)
+    return {r: Texture(s.path, r, s.colour_space, rng.random((1, 8, 8, 4), dtype=np.float32), source_file=s.path)
+            for r, s in m.textures.items()}
+
+
+def _group(mat):
+    return mat.node_tree.nodes["Source Phong"].node_tree
+
+
+def _idnames(tree) -> set[str]:
+    return {n.bl_idname for n in tree.nodes}
+
+
+def _build(m, kinds=("point",), **kw):
+    from source_phong_addon.blender.nodes import build_material
+
+    return build_material(m, _textures(m), light_kinds=kinds, **kw)
+
+
+def test_constant_exponent_has_no_exponent_texture_and_exposes_the_value(empty_scene):
+    m = _material(roles=("base", "bump", "exponent"))
+    mat = _build(m)
+    group = _group(mat)
+    names = [s.name for s in group.interface.items_tree if s.in_out == "INPUT"]
+    assert "Exponent Map" not in names and "Phong Exponent" in names
+    images = [n.image.name for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage"]
+    assert "t/exponent" not in images
+    assert mat.node_tree.nodes["Source Phong"].inputs["Phong Exponent"].default_value == pytest.approx(20.0)
+
+
+def test_texture_exponent_wires_the_exponent_map(empty_scene):
+    m = _material(roles=("base", "bump", "exponent"), exponent=Exponent("texture", 150.0))
+    mat = _build(m)
+    assert mat.node_tree.nodes["Source Phong"].inputs["Exponent Map"].is_linked
+    assert "Phong Exponent" not in mat.node_tree.nodes["Source Phong"].inputs
+
+
+def test_unused_features_make_no_nodes(empty_scene):
+    plain = _group(_build(_material()))
+    names = {s.name for s in plain.interface.items_tree}
+    assert not {"Rim Exponent", "Rim Boost", "Envmap Tint", "Selfillum Tint", "Phong Tint"} & names
+    assert "ShaderNodeTexImage" not in _idnames(plain)  # no warps
+    rim = _group(_build(_material(rim=Rim(True, 4.0, 1.0, 0.0))))
+    assert len(rim.nodes) > len(plain.nodes)
+    warp = _group(_build(_material(roles=("base", "bump", "lightwarp"))))
+    assert "ShaderNodeTexImage" in _idnames(warp)
+
+
+def test_equal_fresnel_ranges_fold_to_one_constant(empty_scene):
+    ranges = _group(_build(_material(fresnel_ranges=(0.2, 0.5, 1.0))))
+    flat = _group(_build(_material(fresnel_ranges=(0.3, 0.3, 0.3))))
+    assert "Fresnel" in {s.name for s in flat.interface.items_tree}
+    assert "Fresnel Ranges" not in {s.name for s in flat.interface.items_tree}
+    assert len(flat.nodes) < len(ranges.nodes) - 5
+
+
+def test_one_light_slot_per_light(empty_scene):
+    one = _group(_build(_material(), kinds=("point",)))
+    three = _group(_build(_material(), kinds=KINDS))
+    names = {s.name for s in three.interface.items_tree}
+    assert {"Light 0 Position", "Light 1 Direction", "Light 2 Cone"} <= names
+    assert "Light 1 Position" not in names  # a sun has a direction only
+    assert not any(s.name.startswith("Light 1") for s in one.interface.items_tree)
+
+
+def test_same_specialisation_shares_one_datablock(empty_scene):
+    import bpy
+
+    a = _build(_material(boost=1.0, fresnel_ranges=(0.0, 0.5, 1.0)))
+    b = _build(_material(boost=6.0, fresnel_ranges=(0.05, 0.5, 1.0), path="other.vmt"))
+    c = _build(_material(rim=Rim(True, 4.0, 1.0, 0.0)))
+    assert _group(a) is _group(b)
+    assert _group(c) is not _group(a)
+    assert a.node_tree.nodes["Source Phong"].inputs["Phong Boost"].default_value == 1.0
+    assert b.node_tree.nodes["Source Phong"].inputs["Phong Boost"].default_value == 6.0
+    assert len([g for g in bpy.data.node_groups if g.name.startswith("Source Phong L")]) == 2
+
+
+def test_uber_group_is_a_superset(empty_scene):
+    m = _material()
+    special = _group(_build(m, kinds=KINDS))
+    uber = _group(_build(m, kinds=KINDS, uber=True))
+    assert uber is not special and "uber" in uber.name
+    assert len(uber.nodes) > len(special.nodes)
+    assert {s.name for s in special.interface.items_tree} <= {s.name for s in uber.interface.items_tree}
+
+
+def test_images_are_shared_and_set_up_for_data(empty_scene):
+    import bpy
+
+    m = _material(roles=("base", "bump"))
+    tex = _textures(m)
+    from source_phong_addon.blender.nodes import build_material
+
+    build_material(m, tex, light_kinds=("point",))
+    build_material(dataclasses.replace(m, boost=3.0), tex, light_kinds=("point",))
+    assert len(bpy.data.images) == 2
+    img = bpy.data.images["t/base"]
+    assert img.alpha_mode == "CHANNEL_PACKED" and img.colorspace_settings.name == "Non-Color"
+    assert img["source_phong_colour_space"] == "sRGB"
+    px = np.empty(8 * 8 * 4, np.float32)
+    img.pixels.foreach_get(px)
+    # row 0 of the core texture (top) is Blender's last row
+    assert np.allclose(px.reshape(8, 8, 4)[7], tex["base"].pixels[0, 0])
+
+
+def test_light_drivers_follow_the_blender_light(empty_scene):
+    import bpy
+
+    from source_phong_addon.blender.lights import colour_scale
+    from source_phong_addon.harness.scenes import build_scene
+
+    canon = build_scene("sphere", empty_scene)
+    from source_phong_addon.blender.nodes import build_material
+
+    mat = build_material(_material(), {}, lights=canon.lights, ambient=canon.ambient)
+    canon.obj.data.materials.append(mat)
+    point, sun, spot = canon.lights
+    point.location = (1.0, -2.0, 3.0)
+    point.data.energy = 100.0
+    sun.rotation_euler = (0.3, 0.4, 0.5)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    depsgraph.update()
+    # drivers write the evaluated copy (what the viewport and renders shade with)
+    node = mat.evaluated_get(depsgraph).node_tree.nodes["Source Phong"]
+    assert tuple(node.inputs["Light 0 Position"].default_value) == pytest.approx((1.0, -2.0, 3.0))
+    assert node.inputs["Light 0 Color"].default_value[0] == pytest.approx(100.0 * colour_scale("POINT") * 1.0)
+    want = -sun.matrix_world.col[2].xyz
+    assert tuple(node.inputs["Light 1 Direction"].default_value) == pytest.approx(tuple(want), abs=1e-5)
+    from source_phong_addon.blender.lights import engine_light
+
+    cos_inner, cos_outer = engine_light(spot).spot_cosines()
+    cone = node.inputs["Light 2 Cone"].default_value
+    assert cone[0] == pytest.approx(cos_outer, abs=1e-6)
+    assert cone[1] == pytest.approx(1.0 / (cos_inner - cos_outer), rel=1e-4)
+
+
+def _snapshot(tree) -> dict:
+    """Nodes (type, settings, folded constants on unlinked inputs) and links, by creation order."""
+    index = {n.name: i for i, n in enumerate(tree.nodes)}
+    nodes = []
+    for n in tree.nodes:
+        entry = {"type": n.bl_idname}
+        for prop in ("operation", "data_type", "interpolation", "extension", "space", "use_clamp"):
+            if hasattr(n, prop):
+                entry[prop] = getattr(n, prop)
+        if n.bl_idname in ("ShaderNodeMath", "ShaderNodeVectorMath", "ShaderNodeCombineXYZ"):
+            values = {}
+            for i, s in enumerate(n.inputs):
+                if s.enabled and not s.is_linked and hasattr(s, "default_value") and i < 4:
+                    v = s.default_value
+                    values[str(i)] = [round(float(x), 6) for x in v] if hasattr(v, "__len__") else round(float(v), 6)
+            entry["values"] = values
+        nodes.append(entry)
+    links = sorted([index[lk.from_node.name], lk.from_socket.identifier, index[lk.to_node.name], lk.to_socket.identifier]
+                   for lk in tree.links)
+    inputs = [[s.name, s.socket_type] for s in tree.interface.items_tree if s.in_out == "INPUT"]
+    return {"name": tree.name, "inputs": inputs, "nodes": nodes, "links": links}
+
+
+@pytest.mark.parametrize("vmt", sorted(p.name for p in SAMPLE_DIR.rglob("*.vmt")))
+def test_sample_group_snapshot(empty_scene, vmt):
+    """The specialised group of each sample material (3 lights) matches its JSON snapshot.
+    Regenerate with SOURCE_PHONG_UPDATE_SNAPSHOTS=1 after an intended change."""
+    import bpy
+
+    from source_phong_addon.blender.nodes import build_group, specialise
+    from source_phong_addon.core.resolve import read_material
+
+    path = next(SAMPLE_DIR.rglob(vmt))
+    m = read_material(path)
+    images = {}
+    for role in ("lightwarp", "phongwarp"):
+        if m.has(role):
+            images[role] = (bpy.data.images.new(role, 4, 4, float_buffer=True), True)
+    spec = specialise(m, KINDS, images={r: im.name for r, (im, _) in images.items()})
+    tree = build_group(spec, bpy, images)
+    assert not (_idnames(tree) & DEPRECATED)
+    got = _snapshot(tree)
+    snap = SNAPSHOTS / (Path(vmt).stem + ".json")
+    if os.environ.get("SOURCE_PHONG_UPDATE_SNAPSHOTS") == "1" or not snap.exists():
+        snap.write_text(json.dumps(got, indent=1) + "\n")
+    assert got == json.loads(snap.read_text())
+
+
+def test_no_deprecated_node_types_anywhere(empty_scene):
+    import bpy
+
+    m = _material(roles=("base", "bump", "exponent", "lightwarp", "phongwarp"), rim=Rim(True, 2.0, 1.0, 1.0),
+                  exponent=Exponent("texture", 150.0), tint=None, alpha=0.5)
+    mat = _build(m, kinds=KINDS, uber=True, gbuffer=True)
+    trees = [mat.node_tree, *bpy.data.node_groups]
+    used = set().union(*(_idnames(t) for t in trees))
+    assert not used & DEPRECATED, used & DEPRECATED
+    assert "ShaderNodeMixShader" in _idnames(mat.node_tree)  # alpha through Transparent
