@@ -83,9 +83,8 @@ def texture_report(material: SourceMaterial, fs) -> tuple[list[dict], list[str]]
     return out, warnings
 
 
-def payload(material: SourceMaterial, fs) -> dict:
-    """The ``inspect --json`` object (schema: docs/inspect.md)."""
-    textures, tex_warnings = texture_report(material, fs)
+def material_payload(material: SourceMaterial) -> dict:
+    """The resolved-material part of the JSON (no file-system lookups): used for golden files."""
     e = material.exponent
     return {
         "shader": material.shader,
@@ -106,10 +105,22 @@ def payload(material: SourceMaterial, fs) -> dict:
                 "mask": material.rim.mask,
             },
         },
-        "textures": textures,
-        "warnings": list(material.warnings) + [w for w in tex_warnings if w not in material.warnings],
+        "textures": [
+            {"role": role, "path": slot.path, "colour_space": slot.colour_space}
+            for role, slot in material.textures.items()
+        ],
+        "warnings": list(material.warnings),
         "unsupported": list(material.unsupported),
     }
+
+
+def payload(material: SourceMaterial, fs) -> dict:
+    """The ``inspect --json`` object (schema: docs/inspect.md)."""
+    out = material_payload(material)
+    textures, tex_warnings = texture_report(material, fs)
+    out["textures"] = textures
+    out["warnings"] += [w for w in tex_warnings if w not in out["warnings"]]
+    return out
 
 
 def _text(p: dict, path: str) -> str:

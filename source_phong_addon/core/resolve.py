@@ -8,6 +8,7 @@ the SHADER_PARAM help defaults; switches are ``int(value) != 0`` (spec §1.0: ``
 from __future__ import annotations
 
 import math
+import re
 import struct
 from collections.abc import Sequence
 from pathlib import Path
@@ -370,6 +371,9 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
             "unknown, spec §8 Q10); ignored"
         )
         unsupported.append("$phongalbedoboost")
+    if v.defined("$ambientocclusion"):
+        warn("$ambientocclusion is not in SDK 2013 (ambient occlusion is hard-coded off, spec §1.1); ignored")
+        unsupported.append("$ambientocclusion")
     if prof.branch == "rd":
         warn(
             "profile rd: the later branch's equations differ from SDK 2013 (spec §6: the base-alpha mask "
@@ -408,10 +412,14 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
     # --- unsupported / unknown keys ---
     if is_vlg:
         known = VLG_PARAMS | {"$phongexponentfactor"}
+        # variables that proxies read or write are the material's own scratch space, not typos
+        proxy_vars = {re.sub(r"\[\d+\]$", "", val.strip().lower()) for p in mat.proxies for val in p.params.values()}
         for name, ev in mat.vars.items():
             if name in HONOURED or name in INERT:
                 continue
             if name not in known:
+                if name in proxy_vars or name in unsupported:
+                    continue
                 warn(
                     f"{ev.source}: {name} is not a VertexLitGeneric parameter: no shader reads it "
                     "(a variable for proxies, another shader's key, or a typo?)"
@@ -422,10 +430,11 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
             if name not in HONOURED and name not in INERT:
                 unsupported.append(name)
     else:
-        unsupported.extend(n for n in mat.vars if n not in INERT and n not in unsupported)
+        resolved_anyway = {"$basetexture", "$color", "$color2", "$alpha"}
+        unsupported.extend(n for n in mat.vars if n not in INERT | resolved_anyway and n not in unsupported)
         unsupported.extend(n for n in mat.flags if n not in INERT)
         warn(f"shader {mat.shader_name!r} is not VertexLitGeneric: only its base texture and $color are resolved")
-    if mat.proxies:
+    if any(p.is_block for p in mat.proxies):
         unsupported.append("Proxies: " + ", ".join(p.name for p in mat.proxies if p.is_block))
         warn("Proxies are kept as data, not run: values they write at draw time are not applied")
 
