@@ -52,8 +52,8 @@ def sample_components(cube: np.ndarray, nx: np.ndarray, ny: np.ndarray, nz: np.n
     shape = np.shape(nx)
     w = np.empty((6,) + shape, dtype=np.float64)
     for axis, comp in enumerate((nx, ny, nz)):
-        np.square(np.maximum(comp, 0.0, out=w[2 * axis]), out=w[2 * axis])
-        np.square(np.minimum(comp, 0.0, out=w[2 * axis + 1]), out=w[2 * axis + 1])
+        np.square(np.maximum(comp, 0.0, out=w[2 * axis, ...]), out=w[2 * axis, ...])
+        np.square(np.minimum(comp, 0.0, out=w[2 * axis + 1, ...]), out=w[2 * axis + 1, ...])
     # An exact 0 component lands on the + face in the engine (n >= 0); its weight is 0 either way.
     return np.tensordot(cube.T, w, axes=1)
 

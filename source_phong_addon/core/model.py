@@ -238,8 +238,8 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
     ranges = tuple(float(v) for v in _finite3(material.fresnel_ranges, (0.0, 0.5, 1.0), "$phongfresnelranges", w))
     ex = material.exponent
     exp_source = ex.source
-    if exp_source == "texture":
-        exp_value = 150.0  # unused: k comes from the texture (white stand-in -> 150)
+    if exp_source in ("texture", "factor"):
+        exp_value = 150.0  # unused: k comes from the texture (white stand-in -> 150) or the factor
     elif math.isnan(ex.value):
         # C++ (spec §1.1): only a value > 0 counts, and NaN > 0 is false -> c11.w = -1 (texture, or 0
         # in FASTPATH); the model follows the same comparison.
