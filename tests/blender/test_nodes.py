@@ -183,8 +183,10 @@ def _snapshot(tree) -> dict:
                     values[str(i)] = [round(float(x), 6) for x in v] if hasattr(v, "__len__") else round(float(v), 6)
             entry["values"] = values
         nodes.append(entry)
-    links = sorted([index[lk.from_node.name], lk.from_socket.identifier, index[lk.to_node.name], lk.to_socket.identifier]
-                   for lk in tree.links)
+    links = sorted(
+        [index[lk.from_node.name], lk.from_socket.identifier, index[lk.to_node.name], lk.to_socket.identifier]
+        for lk in tree.links
+    )
     inputs = [[s.name, s.socket_type] for s in tree.interface.items_tree if s.in_out == "INPUT"]
     return {"name": tree.name, "inputs": inputs, "nodes": nodes, "links": links}
 
