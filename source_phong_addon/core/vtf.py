@@ -34,7 +34,9 @@ ASW and later renumbered them 34/35, which are accepted too. The formats ASW add
 from __future__ import annotations
 
 import io
+import os
 import struct
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,7 +138,6 @@ FORMATS: dict[int, _Format] = {
     37: _Format("ATI2N", 16, block=True),  # SDK 2013 numbering
     38: _Format("ATI1N", 8, block=True),  # SDK 2013 numbering
 }
-_SDK2013_TO_ASW = {37: 34, 38: 35}  # vtfpp uses the ASW ids
 
 _NO_LOW_RES = (-1, 33)  # IMAGE_FORMAT_UNKNOWN; 33 (ASW's NULL) is what vtfpp writes for "none"
 _TAG_LOW_RES = b"\x01\x00\x00"
@@ -363,31 +364,65 @@ def _engine_conventions(fmt: str, px: np.ndarray) -> None:
         px[..., :3] *= px[..., 3:4] > 0  # a keyed-out (alpha 0) texel is transparent black
 
 
+_CHUNK_TEXELS = 1 << 18  # rows are converted in chunks of about this many texels, in threads
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1)), thread_name_prefix="vtf")
+    return _POOL
+
+
 def _decode_sourcepp(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
+    """vtfpp's pixel-format conversion on the validated mip-0 data of each frame and face.
+
+    ``read_header`` has already located every image, so vtfpp only converts pixel data (the
+    same code ``vtfpp.VTF.get_image_data_as`` runs), in row chunks on a few threads: the
+    conversion releases the GIL, and chunks keep the buffers in cache.
+    """
     from sourcepp import vtfpp
 
-    if hdr.format_id in _SDK2013_TO_ASW:  # vtfpp knows ATI1N/ATI2N by their ASW ids only
-        patched = bytearray(data)
-        struct.pack_into("<i", patched, 52, _SDK2013_TO_ASW[hdr.format_id])
-        data = bytes(patched)
-    vtf = vtfpp.VTF(data)
-    if not vtf or vtf.width != hdr.width or vtf.height != hdr.height or vtf.frame_count != hdr.frames:
-        raise VTFError(hdr.path, "sourcepp could not parse the file")
-    if vtf.face_count != hdr.faces:
-        raise VTFError(hdr.path, f"sourcepp reads {vtf.face_count} faces, the header implies {hdr.faces}")
     fmt = FORMATS[hdr.format_id]
-    h, w = hdr.height, hdr.width
+    src = vtfpp.ImageFormat[fmt.name.replace("DXT1_ONEBITALPHA", "DXT1_ONE_BIT_ALPHA")]
     target = vtfpp.ImageFormat.RGBA32323232F if fmt.float else vtfpp.ImageFormat.RGBA8888
-    expected = w * h * (16 if fmt.float else 4)
+    convert = vtfpp.ImageConversion.convert_image_data_to_format
+    h, w = hdr.height, hdr.width
+    step = 4 if fmt.block else 1
+    rows = max(step, (_CHUNK_TEXELS // w) // step * step)
+    if fmt.block and (h % 4 or w % 4):
+        rows = h  # a partial block row or column: convert the image in one piece
+    row_bytes = _image_bytes(fmt, w, 4) // 4 if fmt.block else w * fmt.size  # exact for w % 4 == 0
+
+    jobs = []
     for frame in range(hdr.frames):
         for face in range(out.shape[1]):
-            buf = vtf.get_image_data_as(target, 0, frame, face, 0)
-            if len(buf) != expected:
-                raise VTFError(hdr.path, f"sourcepp decoded {len(buf)} bytes for frame {frame} face {face}")
-            if fmt.float:
-                out[frame, face] = np.frombuffer(buf, np.float32).reshape(h, w, 4)
-            else:
-                _rgba8_to_float(buf, h, w, out[frame, face])
+            base = hdr.mip0_offset(frame, face)
+            for y0 in range(0, h, rows):
+                jobs.append((frame, face, base, y0, min(rows, h - y0)))
+
+    def run(job: tuple[int, int, int, int, int]) -> None:
+        frame, face, base, y0, n = job
+        if n == h:
+            raw = data[base : base + _image_bytes(fmt, w, h)]
+        else:
+            raw = data[base + y0 * row_bytes : base + (y0 + n) * row_bytes]
+        buf = convert(raw, src, target, w, n)
+        dst = out[frame, face, y0 : y0 + n]
+        if len(buf) != w * n * (16 if fmt.float else 4):
+            raise VTFError(hdr.path, f"sourcepp converted {len(buf)} bytes for frame {frame} face {face}")
+        if fmt.float:
+            dst[...] = np.frombuffer(buf, np.float32).reshape(n, w, 4)
+        else:
+            _rgba8_to_float(buf, n, w, dst)
+
+    if len(jobs) == 1 or w * h < 2 * _CHUNK_TEXELS:
+        for job in jobs:
+            run(job)
+    else:
+        for _ in _pool().map(run, jobs):
+            pass
     if fmt.name == "ARGB8888":
         # vtfpp reads bytes (A, R, G, B); the files hold (G, B, A, R): R=s2, G=s3, B=s0, A=s1.
         out[:] = out[..., [2, 3, 0, 1]]
