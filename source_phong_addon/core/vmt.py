@@ -141,7 +141,8 @@ def fallback_block(root: KVNode, profile: Profile) -> KVNode | None:
 # --- values --------------------------------------------------------------------------------------
 
 _FLOAT = re.compile(r"[ \t\n\r\f\v]*[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)")
-_F = r"\s*[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)"
+# atomic: sscanf's %f is greedy and never splits "0.78" into two numbers
+_F = r"(?>\s*[+-]?(?:\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?))"
 _MATRIX16 = re.compile(r"\s*\[" + _F * 16 + r"\s*\]")
 _MATRIX_CSRT = re.compile(rf"\s*center{_F}{_F}\s*scale{_F}{_F}\s*rotate{_F}\s*translate{_F}{_F}")
 
@@ -229,7 +230,10 @@ def parse_value(raw: str) -> tuple[VarValue | None, str | None]:
     """``CreateMaterialVarFromKeyValue``: (value or None when no variable is created, warning)."""
     if raw == "":
         return None, None
-    if _MATRIX16.match(raw) or _MATRIX_CSRT.match(raw):
+    head = raw.lstrip()[:6]
+    if (head[:1] == "[" and raw.count(" ") >= 15 and _MATRIX16.match(raw)) or (
+        head.lower() == "center" and _MATRIX_CSRT.match(raw)
+    ):
         return VarValue(raw, "matrix", (0.0, 0.0, 0.0, 0.0), 1, 0), None
     if _is_vector(raw):
         parsed = parse_vector(raw)

@@ -194,6 +194,9 @@ def test_scalar_where_a_vector_is_expected_and_int_values():
     assert parse_value("")[0] is None
     v, _ = parse_value("center .5 .5 scale 1 1 rotate 0 translate 0 0")
     assert v.kind == "matrix"
+    assert parse_value("[" + " ".join(["1"] * 16) + "]")[0].kind == "matrix"
+    # sscanf never splits a number: a 3-vector is no matrix, however its digits could be cut
+    assert parse_value("[0.784314 0.784314 0.784314" + " " * 20 + "]")[0].kind == "vector"
 
 
 def test_empty_value_creates_no_variable_so_a_later_duplicate_counts():
