@@ -129,7 +129,7 @@ def _text(p: dict, path: str) -> str:
     if ph["enabled"]:
         ex = ph["exponent"]
         lines.append(
-            f"  phong: exponent {ex['source']} {ex['value']}"
+            f"  phong: exponent {ex['source']} {'per texel' if ex['value'] is None else ex['value']}"
             + (f" factor {ex['factor']}" if ex["factor"] else "")
             + f", boost {ph['boost']}, fresnel {ph['fresnel_ranges']}, tint {ph['tint']}, mask {ph['mask']}"
             + (", FASTPATH_NOBUMP" if ph["fastpath"] else "")
