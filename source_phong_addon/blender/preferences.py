@@ -19,8 +19,15 @@ def addon_key() -> str:
     return __package__.rsplit(".", 2)[0]
 
 
+def addon_preferences(context=None):
+    """The add-on's preferences, or None where it runs without being enabled (bpy as a module)."""
+    context = context or bpy.context
+    addon = context.preferences.addons.get(addon_key())
+    return addon.preferences if addon else None
+
+
 class SourcePhongPreferences(bpy.types.AddonPreferences):
-    bl_idname = __package__.rsplit(".", 2)[0]
+    bl_idname = addon_key()
 
     game_paths: bpy.props.StringProperty(
         name="Game folders",

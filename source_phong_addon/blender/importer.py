@@ -1,0 +1,99 @@
+"""Import one VMT into the current .blend: read, resolve, decode, compile, record.
+
+The operator, the batch command and drag and drop all come through ``import_vmt``. Importing
+the same file again updates its material in place (users of the old material keep pointing at
+it); images are shared through ``blender.images`` (one image per decoded file).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import bpy
+
+from ..core.params import SourceMaterial
+from ..harness.materials import load
+from .lights import scene_lights, world_ambient
+from .nodes.material import build_material
+from .preferences import addon_preferences
+
+
+@dataclass
+class ImportResult:
+    material: Any  # bpy.types.Material
+    source: SourceMaterial
+    warnings: list[str] = field(default_factory=list)
+    updated: bool = False  # an earlier import of the same file was updated
+
+
+def material_key(path: str | Path) -> str:
+    """What identifies "the same file" across imports: its resolved path."""
+    return str(Path(path).resolve())
+
+
+def find_imported(path: str | Path) -> Any | None:
+    key = material_key(path)
+    for mat in bpy.data.materials:
+        if mat.get("source_phong_vmt") == key:
+            return mat
+    return None
+
+
+def import_vmt(
+    path: str | Path,
+    *,
+    context: Any = None,
+    roots: Sequence[str | Path] | None = None,
+    game: str | Path | None = None,
+    profile: str | None = None,
+    lights: Sequence[Any] | None = None,
+    assign: bool = False,
+) -> ImportResult:
+    """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
+
+    ``roots``/``profile`` default to the add-on preferences; ``lights`` default to the up to 4
+    strongest lights of the scene; the ambient cube defaults to the world colour.
+    """
+    context = context or bpy.context
+    prefs = addon_preferences(context)
+    if roots is None:
+        roots = [p for p in (prefs.game_paths.split(";") if prefs else []) if p.strip()]
+    profile = profile or (prefs.profile if prefs else "sdk2013-mp")
+    scene = context.scene
+    material, textures, warnings = load(path, roots=roots, game=game, profile=profile)
+    if lights is None:
+        lights = scene_lights(scene) if scene is not None else []
+    ambient = world_ambient(scene) if scene is not None else None
+    name = Path(path).stem
+
+    old = find_imported(path)
+    mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+    if old is not None:
+        old_name = old.name
+        old.user_remap(mat)
+        bpy.data.materials.remove(old)
+        mat.name = old_name
+    record(mat, path, material, warnings)
+    if assign:
+        for obj in context.selected_objects:
+            if obj.type == "MESH":
+                if obj.material_slots:
+                    obj.material_slots[obj.active_material_index].material = mat
+                else:
+                    obj.data.materials.append(mat)
+    return ImportResult(mat, material, warnings, updated=old is not None)
+
+
+def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str]) -> None:
+    """What the panel shows: the file, profile, warnings and unsupported parameters."""
+    mat["source_phong_vmt"] = material_key(path)
+    mat["source_phong_profile"] = material.profile
+    mat["source_phong_warnings"] = "\n".join(warnings)
+    mat["source_phong_unsupported"] = "\n".join(material.unsupported)
+    mat["source_phong_params"] = json.dumps(
+        {k: p.value for k, p in material.params.items()}, default=str, sort_keys=True
+    )

@@ -1,0 +1,191 @@
+"""``source-phong import PATHS... --out library.blend``: batch import into a .blend library."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ..cli import EXIT_FAILED, EXIT_OK, UsageError, emit
+
+HELP = "import VMT files or whole folders into a .blend library (materials, shared node groups, images)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("paths", nargs="+", type=Path, help="VMT files or folders (searched recursively)")
+    p.add_argument("--out", type=Path, required=True, help="the .blend file to write")
+    p.add_argument("--root", action="append", default=[], type=Path, help="extra game/material root (repeatable)")
+    p.add_argument("--game", type=Path, help="a game folder with gameinfo.txt")
+    p.add_argument("--profile", default="sdk2013-mp")
+    p.add_argument("--textures", choices=("pack", "save"), default="pack",
+                   help="pack images into the .blend, or save them as PNG/EXR beside it")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (each imports a shard)")
+    p.add_argument("--shard", default="1/1", help="K/N: import only the K-th of N equal shares (1-based)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    try:
+        k, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise UsageError(f"--shard expects K/N (e.g. 2/4), got {text!r}") from None
+    if not (n >= 1 and 1 <= k <= n):
+        raise UsageError(f"--shard {text}: need 1 <= K <= N")
+    return k, n
+
+
+def collect(paths: list[Path]) -> list[Path]:
+    found: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            found += sorted(q for q in p.rglob("*") if q.suffix.lower() == ".vmt" and q.is_file())
+        elif p.is_file():
+            found.append(p)
+        else:
+            raise UsageError(f"{p}: no such file or folder")
+    return found
+
+
+def shard_of(files: list[Path], k: int, n: int) -> list[Path]:
+    """Round-robin shares: stable for a given file list, so a farm's shards never overlap."""
+    return [f for i, f in enumerate(files) if i % n == k - 1]
+
+
+def progress(i: int, total: int, name: str, quiet: bool) -> None:
+    if quiet or total == 0:
+        return
+    if not sys.stderr.isatty():  # a log file gets a line per tenth, not a stream of \r
+        if i == total or (i * 10 // total) != ((i - 1) * 10 // total):
+            sys.stderr.write(f"[{i}/{total}] {name}\n")
+        return
+    width = 30
+    done = int(width * i / total)
+    sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {i}/{total} {name[:40]:<40}")
+    if i == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    k, n = parse_shard(args.shard)
+    if args.jobs < 1:
+        raise UsageError("--jobs must be >= 1")
+    files = shard_of(collect(args.paths), k, n)
+    if args.jobs > 1 and len(files) > 1:
+        summary = _run_parallel(args, files)
+    else:
+        summary = import_files(files, args)
+    text = [f"imported {summary['imported']} of {summary['total']} material(s) into {args.out}",
+            f"{summary['warnings']} warning(s), {len(summary['failed'])} failed",
+            f"{summary['seconds']:.2f} s ({summary['materials_per_s']:.1f} materials/s)"]
+    text += [f"  FAILED {f['path']}: {f['error']}" for f in summary["failed"]]
+    emit(args, summary, "\n".join(text))
+    return EXIT_OK if not summary["failed"] else EXIT_FAILED
+
+
+def import_files(files: list[Path], args: argparse.Namespace) -> dict:
+    import bpy
+
+    from ..blender.importer import import_vmt
+
+    t0 = time.perf_counter()
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    failed, warnings, imported = [], 0, 0
+    for i, path in enumerate(files):
+        progress(i, len(files), path.name, args.quiet)
+        try:
+            result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[])
+        except Exception as exc:  # a batch goes on past a bad file and lists it at the end
+            failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
+            continue
+        result.material.use_fake_user = True  # a library keeps materials nobody uses yet
+        imported += 1
+        warnings += len(result.warnings)
+    progress(len(files), len(files), "", args.quiet)
+    _store_images(args.out, args.textures)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+    seconds = time.perf_counter() - t0
+    return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
+            "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0}
+
+
+def _store_images(out: Path, how: str) -> None:
+    import bpy
+
+    folder = out.parent / f"{out.stem}_textures"
+    for image in bpy.data.images:
+        if image.type not in {"IMAGE", "UV_TEST"} or image.packed_file is not None:
+            continue  # leave render results and viewers alone
+        if how == "pack":
+            image.pack()
+        else:
+            folder.mkdir(parents=True, exist_ok=True)
+            is_float = image.is_float
+            image.file_format = "OPEN_EXR" if is_float else "PNG"
+            target = folder / (bpy.path.clean_name(image.name) + (".exr" if is_float else ".png"))
+            image.filepath_raw = str(target)
+            image.save()
+            image.filepath = bpy.path.relpath(str(target), start=str(out.parent.resolve()))
+
+
+def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
+    """Each worker imports one shard into its own .blend; the parent appends and de-duplicates."""
+    import bpy
+
+    t0 = time.perf_counter()
+    jobs = min(args.jobs, len(files))
+    with tempfile.TemporaryDirectory() as tmp:
+        procs = []
+        for j in range(jobs):
+            part = Path(tmp) / f"part{j}.blend"
+            cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
+                   "--out", str(part), "--shard", f"{j + 1}/{jobs}", "--profile", args.profile,
+                   "--textures", "pack", "--json", "--quiet"]
+            for r in args.root:
+                cmd += ["--root", str(r)]
+            if args.game:
+                cmd += ["--game", str(args.game)]
+            procs.append((part, subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=dict(os.environ))))
+        import json
+
+        parts = []
+        for part, proc in procs:
+            out, _ = proc.communicate()
+            parts.append((part, json.loads(out[out.index("{"):]) if "{" in out else None))
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        for part, _ in parts:
+            if part.exists():
+                with bpy.data.libraries.load(str(part), link=False) as (src, dst):
+                    dst.materials = list(src.materials)
+        _merge_duplicates()
+        for mat in bpy.data.materials:
+            mat.use_fake_user = True
+        _store_images(args.out, args.textures)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+    seconds = time.perf_counter() - t0
+    summaries = [s for _, s in parts if s]
+    failed = [f for s in summaries for f in s["failed"]]
+    failed += [{"path": str(p), "error": "worker failed"} for p, s in parts if s is None]
+    imported = sum(s["imported"] for s in summaries)
+    return {"out": str(args.out), "total": len(files), "imported": imported,
+            "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
+            "materials_per_s": imported / seconds if seconds else 0.0}
+
+
+def _merge_duplicates() -> None:
+    """Appending shards duplicates shared datablocks as 'Name.001': map them back onto one."""
+    import bpy
+
+    for collection in (bpy.data.node_groups, bpy.data.images):
+        by_name = {block.name: block for block in collection}
+        for block in list(collection):
+            stem, _, suffix = block.name.rpartition(".")
+            if stem and suffix.isdigit() and len(suffix) == 3 and stem in by_name:
+                block.user_remap(by_name[stem])
+                collection.remove(block)

@@ -1,0 +1,147 @@
+"""Import through the real operators: samples and corpus, drag and drop, preferences, batch."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models" / "sample"
+SAMPLES = sorted(SAMPLE_DIR.rglob("*.vmt"))
+
+
+@pytest.fixture
+def addon(empty_scene):
+    import bpy
+
+    from source_phong_addon import register, unregister
+
+    register()
+    yield bpy
+    unregister()
+
+
+def test_operator_imports_every_sample_and_reuses_materials(addon, empty_scene):
+    bpy = addon
+    assert len(SAMPLES) >= 8
+    for path in SAMPLES:
+        assert bpy.ops.import_scene.source_phong_vmt(filepath=str(path)) == {"FINISHED"}
+    mats = {m["source_phong_vmt"]: m for m in bpy.data.materials if "source_phong_vmt" in m}
+    assert set(mats) == {str(p.resolve()) for p in SAMPLES}
+    for mat in mats.values():
+        group = mat.node_tree.nodes["Source Phong"].node_tree
+        assert group.name.startswith("Source Phong")
+    # importing a file again updates its material instead of adding one
+    n = len(bpy.data.materials)
+    bpy.ops.import_scene.source_phong_vmt(filepath=str(SAMPLES[0]))
+    assert len(bpy.data.materials) == n
+    # the same texture file gives one image, shared by every material that uses it
+    names = [im.name for im in bpy.data.images]
+    assert len(names) == len(set(names))
+
+
+def test_import_assigns_to_the_selected_object(addon, empty_scene):
+    bpy = addon
+    mesh = bpy.data.meshes.new("m")
+    obj = bpy.data.objects.new("o", mesh)
+    empty_scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    from source_phong_addon.blender.importer import import_vmt
+
+    result = import_vmt(SAMPLES[0], assign=True)
+    assert obj.active_material == result.material
+
+
+def test_bad_vmt_reports_and_the_batch_goes_on(addon, empty_scene, tmp_path):
+    bpy = addon
+    bad = tmp_path / "bad.vmt"
+    bad.write_text('"VertexLitGeneric"\n{\n  "$basetexture" "x"\n  { {\n')
+    good = SAMPLES[0]
+    res = bpy.ops.import_scene.source_phong_vmt(
+        directory=str(tmp_path), files=[{"name": "bad.vmt"}], filepath=str(bad)
+    )
+    assert res in ({"FINISHED"}, {"CANCELLED"})
+    assert bpy.ops.import_scene.source_phong_vmt(filepath=str(good)) == {"FINISHED"}
+
+
+def test_file_handler_accepts_vmt(addon):
+    bpy = addon
+    fh = bpy.types.FileHandler.bl_rna_get_subclass_py("SOURCEPHONG_FH_vmt")
+    assert fh is not None
+    assert fh.bl_file_extensions == ".vmt"
+    assert fh.bl_import_operator == "import_scene.source_phong_vmt"
+
+
+PREFS_SCRIPT = textwrap.dedent(
+    """
+    import json, sys
+    import bpy
+    step = sys.argv[-1]
+    if step == "read":  # bpy as a module starts from factory preferences: load the saved ones
+        bpy.ops.wm.read_userpref()
+        import addon_utils
+
+        addon_utils.enable("source_phong_addon", default_set=False)  # register the saved add-on
+    if "source_phong_addon" not in bpy.context.preferences.addons:
+        bpy.ops.preferences.addon_enable(module="source_phong_addon")
+    prefs = bpy.context.preferences.addons["source_phong_addon"].preferences
+    if step == "write":
+        prefs.game_paths = "/games/tf;/games/hl2/hl2_misc_dir.vpk"
+        prefs.profile = "sdk2013-sp"
+        prefs.mode = "BLENDER"
+        bpy.ops.wm.save_userpref()
+    print("RESULT" + json.dumps([prefs.game_paths, prefs.profile, prefs.mode]))
+    """
+)
+
+
+def test_preferences_round_trip(tmp_path):
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    outs = []
+    for step in ("write", "read"):
+        run = subprocess.run([sys.executable, "-c", PREFS_SCRIPT, step], capture_output=True, text=True,
+                             env=env, cwd=REPO, timeout=300)
+        line = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
+        assert line, run.stdout[-2000:] + run.stderr[-2000:]
+        outs.append(json.loads(line[-1][6:]))
+    assert outs[1] == ["/games/tf;/games/hl2/hl2_misc_dir.vpk", "sdk2013-sp", "BLENDER"]
+
+
+def test_batch_import_of_the_corpus_reopens_intact(corpus, tmp_path):
+    out = tmp_path / "library.blend"
+    run = subprocess.run(
+        [sys.executable, "-m", "source_phong_addon", "import", str(corpus), str(SAMPLE_DIR),
+         "--out", str(out), "--json", "--quiet"],
+        capture_output=True, text=True, cwd=REPO, timeout=600,
+    )
+    summary = json.loads(run.stdout[run.stdout.index("{"):])
+    assert summary["total"] == 135 + len(SAMPLES)
+    # Only a truly malformed file may fail; every failure names its file and reason.
+    assert summary["imported"] >= summary["total"] - 2, summary["failed"]
+    assert all(f["path"] and f["error"] for f in summary["failed"])
+    check = textwrap.dedent(
+        f"""
+        import bpy, json
+        bpy.ops.wm.open_mainfile(filepath={str(out)!r})
+        mats = [m for m in bpy.data.materials if "source_phong_vmt" in m]
+        groups = {{m.node_tree.nodes["Source Phong"].node_tree.name for m in mats}}
+        imgs = [im for im in bpy.data.images if "source_phong_texture" in im]
+        print("RESULT" + json.dumps([len(mats), len(groups), len(imgs),
+              all(im.packed_file is not None for im in imgs),
+              all(im.size[0] > 0 and len(im.pixels) > 0 for im in imgs)]))
+        """
+    )
+    run2 = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, timeout=300)
+    line = [ln for ln in run2.stdout.splitlines() if ln.startswith("RESULT")]
+    assert line, run2.stderr[-2000:]
+    n_mats, n_groups, n_imgs, packed, loaded = json.loads(line[-1][6:])
+    assert n_mats == summary["imported"]
+    assert 1 <= n_groups < n_mats  # identical specialisations share one node group
+    assert n_imgs > 50 and packed and loaded
