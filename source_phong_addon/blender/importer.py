@@ -97,3 +97,21 @@ def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Seque
     mat["source_phong_params"] = json.dumps(
         {k: p.value for k, p in material.params.items()}, default=str, sort_keys=True
     )
+
+
+def strongest_lights(scene: Any, at: tuple[float, float, float], limit: int = 4) -> list[Any]:
+    """The ``limit`` lights that light point ``at`` the most, in engine units (colour × attenuation):
+    the engine's own choice of its ≤ 4 local lights (spec §3) works the same way."""
+    import numpy as np
+
+    from ..core.lights import attenuation
+    from .lights import engine_light
+
+    candidates = scene_lights(scene, limit=10_000)
+    point = np.asarray(at, dtype=np.float64).reshape(1, 3)
+
+    def strength(obj: Any) -> float:
+        light = engine_light(obj)
+        return float(max(light.color) * attenuation(light, point)[0])
+
+    return sorted(candidates, key=strength, reverse=True)[:limit]

@@ -1,8 +1,73 @@
-"""Material Properties > Source Phong."""
+"""Material Properties > Source Phong: lights, ambient, live parameters, re-import, report."""
 
 from __future__ import annotations
 
+import json
+
 import bpy
+
+from .lights import BLENDER_KINDS
+
+MAX_SLOTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
+
+
+def _is_light(self, obj) -> bool:
+    return obj.type == "LIGHT" and obj.data.type in BLENDER_KINDS
+
+
+class SourcePhongMaterialSettings(bpy.types.PropertyGroup):
+    """Per-material choices that survive re-import."""
+
+    light_0: bpy.props.PointerProperty(name="Light 1", type=bpy.types.Object, poll=_is_light)
+    light_1: bpy.props.PointerProperty(name="Light 2", type=bpy.types.Object, poll=_is_light)
+    light_2: bpy.props.PointerProperty(name="Light 3", type=bpy.types.Object, poll=_is_light)
+    light_3: bpy.props.PointerProperty(name="Light 4", type=bpy.types.Object, poll=_is_light)
+
+    def chosen_lights(self) -> list:
+        return [obj for obj in (self.light_0, self.light_1, self.light_2, self.light_3) if obj is not None]
+
+
+def _group_node(mat):
+    if mat is None or mat.node_tree is None:
+        return None
+    return mat.node_tree.nodes.get("Source Phong")
+
+
+class SOURCEPHONG_OT_reimport(bpy.types.Operator):
+    """Read the VMT again and rebuild this material with the chosen lights and the world's ambient"""
+
+    bl_idname = "material.source_phong_reimport"
+    bl_label = "Re-import from VMT"
+    bl_options = {"REGISTER", "UNDO"}
+
+    use_strongest: bpy.props.BoolProperty(
+        name="Strongest lights", description="Feed the up to 4 strongest lights at the object", default=False
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return context.material is not None and "source_phong_vmt" in context.material
+
+    def execute(self, context):
+        from .importer import import_vmt, strongest_lights
+
+        mat = context.material
+        settings = mat.source_phong
+        lights = settings.chosen_lights()
+        if self.use_strongest or not lights:
+            origin = context.object.matrix_world.translation if context.object else (0.0, 0.0, 0.0)
+            lights = strongest_lights(context.scene, tuple(origin))
+        try:
+            result = import_vmt(mat["source_phong_vmt"], context=context, lights=lights,
+                                profile=mat.get("source_phong_profile"))
+        except Exception as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        new = result.material.source_phong
+        for i, obj in enumerate(lights[:MAX_SLOTS]):
+            setattr(new, f"light_{i}", obj)
+        self.report({"INFO"}, f"Rebuilt {result.material.name} with {len(lights[:MAX_SLOTS])} light(s)")
+        return {"FINISHED"}
 
 
 class SOURCEPHONG_PT_material(bpy.types.Panel):
@@ -21,10 +86,52 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
         vmt = mat.get("source_phong_vmt")
         if not vmt:
             layout.label(text="Not a Source Phong material")
+            layout.operator("import_scene.source_phong_vmt", icon="IMPORT")
             return
-        layout.label(text=f"VMT: {vmt}")
-        for line in str(mat.get("source_phong_warnings", "")).splitlines():
-            layout.label(text=line, icon="ERROR")
+        layout.label(text=bpy.path.basename(vmt), icon="MATERIAL")
+        layout.label(text=f"Profile: {mat.get('source_phong_profile', '')}  ·  mode: Source-exact")
+
+        box = layout.box()
+        box.label(text="Lights feeding Source-exact (up to 4)", icon="LIGHT")
+        for i in range(MAX_SLOTS):
+            box.prop(mat.source_phong, f"light_{i}", text=f"Slot {i + 1}")
+        row = box.row()
+        row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Apply lights").use_strongest = False
+        row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Strongest at object").use_strongest = True
+
+        node = _group_node(mat)
+        if node is not None:
+            box = layout.box()
+            box.label(text="Parameters (live)", icon="NODETREE")
+            for socket in node.inputs:
+                if socket.is_linked or socket.name.startswith(("Light ", "Normal")):
+                    continue
+                if hasattr(socket, "default_value"):
+                    box.prop(socket, "default_value", text=socket.name)
+
+        layout.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
+        for title, key, icon in (("Warnings", "source_phong_warnings", "ERROR"),
+                                 ("Unsupported", "source_phong_unsupported", "CANCEL")):
+            lines = [ln for ln in str(mat.get(key, "")).splitlines() if ln]
+            if lines:
+                box = layout.box()
+                box.label(text=f"{title} ({len(lines)})", icon=icon)
+                for line in lines:
+                    box.label(text=line)
+        params = json.loads(mat.get("source_phong_params", "{}") or "{}")
+        if params:
+            box = layout.box()
+            box.label(text="Resolved parameters", icon="PROPERTIES")
+            for key, value in sorted(params.items()):
+                box.label(text=f"{key} = {value}")
 
 
-CLASSES = [SOURCEPHONG_PT_material]
+CLASSES = [SourcePhongMaterialSettings, SOURCEPHONG_OT_reimport, SOURCEPHONG_PT_material]
+
+
+def register_hooks() -> None:
+    bpy.types.Material.source_phong = bpy.props.PointerProperty(type=SourcePhongMaterialSettings)
+
+
+def unregister_hooks() -> None:
+    del bpy.types.Material.source_phong

@@ -145,3 +145,42 @@ def test_batch_import_of_the_corpus_reopens_intact(corpus, tmp_path):
     assert n_mats == summary["imported"]
     assert 1 <= n_groups < n_mats  # identical specialisations share one node group
     assert n_imgs > 50 and packed and loaded
+
+
+def _light(bpy, scene, name, kind, energy, location):
+    data = bpy.data.lights.new(name, kind)
+    data.energy = energy
+    obj = bpy.data.objects.new(name, data)
+    obj.location = location
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def test_reimport_feeds_the_strongest_lights_at_the_object(addon, empty_scene):
+    bpy = addon
+    mesh = bpy.data.meshes.new("m")
+    obj = bpy.data.objects.new("o", mesh)
+    empty_scene.collection.objects.link(obj)
+    near = _light(bpy, empty_scene, "near", "POINT", 100.0, (0, 0, 2))
+    far = [_light(bpy, empty_scene, f"far{i}", "POINT", 100.0, (0, 0, 10 + i)) for i in range(4)]
+    from source_phong_addon.blender.importer import import_vmt, strongest_lights
+
+    bpy.context.view_layer.update()  # world matrices of the new objects
+    assert strongest_lights(empty_scene, (0, 0, 0)) == [near, *far[:3]]
+    mat = import_vmt(SAMPLES[0], lights=[]).material
+    assert not [s for s in mat.node_tree.nodes["Source Phong"].inputs if s.name.startswith("Light ")]
+    with bpy.context.temp_override(material=mat, object=obj):
+        assert bpy.ops.material.source_phong_reimport(use_strongest=True) == {"FINISHED"}
+    new = next(m for m in bpy.data.materials if m.get("source_phong_vmt") == str(SAMPLES[0].resolve()))
+    node = new.node_tree.nodes["Source Phong"]
+    slots = {s.name.split()[1] for s in node.inputs if s.name.startswith("Light ")}
+    assert slots == {"0", "1", "2", "3"}
+    assert [new.source_phong.light_0, new.source_phong.light_1] == [near, far[0]]
+    # the slot colour is driven by the light: change the light, the input follows
+    # (drivers of a material run once an object in the view layer uses it)
+    obj.data.materials.append(new)
+    near.data.energy = 200.0
+    bpy.context.view_layer.update()
+    from source_phong_addon.blender.lights import colour_scale
+
+    assert node.inputs["Light 0 Color"].default_value[0] == pytest.approx(200.0 * colour_scale("POINT"), rel=1e-5)
