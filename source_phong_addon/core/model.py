@@ -392,9 +392,15 @@ def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> n
 
 def _envmap_from_textures(textures: Mapping[str, Texture]) -> list[np.ndarray] | None:
     tex = textures.get("envmap")
-    if tex is None or tex.frames < 6:
+    if tex is None or tex.stand_in:
         return None
-    faces = tex.pixels[:6].astype(np.float64)
+    cube_faces = getattr(tex, "cube_faces", None)  # VTF cubemaps: (frames, 6, H, W, 4), Source face order
+    if cube_faces is not None:
+        faces = np.asarray(cube_faces[0], dtype=np.float64)
+    elif tex.frames >= 6:
+        faces = tex.pixels[:6].astype(np.float64)
+    else:
+        return None
     if tex.colour_space == "sRGB":
         faces = np.concatenate([srgb_to_linear(faces[..., :3]), faces[..., 3:]], axis=-1)
     return list(faces)
