@@ -14,14 +14,17 @@ Search order (first hit wins, as the engine's ``CBaseFileSystem::FindFile``):
    key contains ``game``), with ``|gameinfo_path|``, ``|all_source_engine_paths|``, ``*.vpk``
    (mounted as ``*_dir.vpk``) and trailing wildcards (``custom/*``).
 
-Lookups are fast: every folder's listing is read once, lower-cased, and kept; a VPK's directory
-is read once when first needed. Call ``refresh()`` after files change on disk.
+Lookups are fast: every folder's listing is read once, lower-cased, and kept (shared between
+file systems of the same process and re-read when the folder's mtime changes); a VPK's
+directory is read once when first needed, and shared the same way. Call ``refresh()`` on a
+long-lived file system after files change on disk.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,6 +97,33 @@ class _Mount:
         pass
 
 
+# Folder listings shared by every GameFileSystem of the process (a batch makes one per VMT),
+# keyed by path and checked against the folder's mtime once per file system instance.
+_LISTINGS: dict[str, tuple[int, dict[str, str]]] = {}
+_LISTINGS_LOCK = threading.Lock()
+
+
+def _shared_listing(real_dir: str) -> dict[str, str] | None:
+    try:
+        mtime = os.stat(real_dir).st_mtime_ns
+    except OSError:
+        return None
+    with _LISTINGS_LOCK:
+        hit = _LISTINGS.get(real_dir)
+    if hit is not None and hit[0] == mtime:
+        return hit[1]
+    try:
+        names = sorted(os.listdir(real_dir))  # sorted: the same winner among case twins
+    except OSError:  # not a folder, or unreadable
+        return None
+    listing: dict[str, str] = {}
+    for name in names:
+        listing.setdefault(name.lower(), name)
+    with _LISTINGS_LOCK:
+        _LISTINGS[real_dir] = (mtime, listing)
+    return listing
+
+
 class _LooseFolder(_Mount):
     """A folder on disk. ``prefix`` restricts it to a subtree: the ``materials`` folder given as a
     root serves only "materials/..." paths, from itself."""
@@ -112,14 +142,7 @@ class _LooseFolder(_Mount):
             return self._listings[real_dir]
         except KeyError:
             pass
-        try:
-            names = sorted(os.listdir(real_dir))  # sorted: the same winner among case twins
-        except OSError:
-            listing = None
-        else:
-            listing = {}
-            for name in names:
-                listing.setdefault(name.lower(), name)
+        listing = _shared_listing(real_dir)
         self._listings[real_dir] = listing
         return listing
 
@@ -162,6 +185,9 @@ class _LooseFolder(_Mount):
             return None
 
 
+_PACKS: dict[tuple[str, float], object] = {}  # opened VPK directories, shared like the listings
+
+
 class _Vpk(_Mount):
     """A ``*_dir.vpk`` archive, read through sourcepp's vpkpp (srctools.vpk where it is missing)."""
 
@@ -191,10 +217,16 @@ class _Vpk(_Mount):
         except ImportError:
             vpkpp = None
         if vpkpp is not None:
-            pack = vpkpp.VPK.open(str(self.file))
+            key = (str(self.file), self._mtime)
+            with _LISTINGS_LOCK:
+                pack = _PACKS.get(key)
             if pack is None:
-                self._failed = True
-                return None
+                pack = vpkpp.VPK.open(str(self.file))
+                if pack is None:
+                    self._failed = True
+                    return None
+                with _LISTINGS_LOCK:
+                    _PACKS[key] = pack
             self._pack = pack
             return pack
         try:  # pragma: no cover - only where sourcepp has no wheel
