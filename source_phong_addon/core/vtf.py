@@ -7,9 +7,12 @@ and that every byte of image data the header claims is present. A file that fail
 ``VTFError(path, reason)``. Decoded pixels are at most 16 bytes per texel of the data the file
 holds (float32 RGBA), so the allocation is bounded by the file size (DXT1: 32x the bytes).
 
-Decoding (``decode``): sourcepp's vtfpp where it is installed (``backend="sourcepp"``), else
-srctools.vtf (``backend="srctools"``, e.g. macOS where sourcepp has no wheel; it is also the
-independent decoder of the tests). 8-bit and block-compressed formats (DXT1/3/5, ATI1N/ATI2N,
+Decoding (``decode``): sourcepp's vtfpp where it is installed (``backend="sourcepp"``: its
+pixel-format conversion runs on the mip-0 bytes ``read_header`` located, in row chunks on a
+few threads), else srctools.vtf (``backend="srctools"``, e.g. macOS where sourcepp has no
+wheel; it is also the independent decoder of the tests; ATI1N/ATI2N, which srctools lacks or
+half-implements, and the float formats, which it reads as metadata only, decode there with
+numpy). 8-bit and block-compressed formats (DXT1/3/5, ATI1N/ATI2N,
 the 8-bit formats, BLUESCREEN) decode through RGBA8888 and are scaled by 1/255; the float and
 16-bit formats (RGBA16161616F, RGBA16161616, R32F, RGB323232F, RGBA32323232F, RG1616F, RG3232F,
 RGBA1010102) decode to float32 directly, HDR values above 1 kept. Alpha stays as stored (VTFs
@@ -484,7 +487,7 @@ def _bc4(blocks: np.ndarray, bw: int, bh: int, w: int, h: int) -> np.ndarray:
 def _decode_ati(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
     """numpy ATI1N/ATI2N decoder with vtfpp's channel conventions (srctools lacks ATI1N).
 
-    ATI1N reads (v, v, v, 1); ATI2N stores the green block first and reads
+    ATI1N reads (v, v, v, 1); ATI2N (D3D9 "ATI2") stores the green block first and reads
     (x, y, sqrt(max(0, 1 - (2x-1)^2 - (2y-1)^2)), 1), the blue channel being the unsigned z.
     """
     fmt = FORMATS[hdr.format_id]
