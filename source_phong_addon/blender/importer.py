@@ -52,11 +52,13 @@ def import_vmt(
     profile: str | None = None,
     lights: Sequence[Any] | None = None,
     assign: bool = False,
+    asset: bool = True,
 ) -> ImportResult:
     """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
 
     ``roots``/``profile`` default to the add-on preferences; ``lights`` default to the up to 4
-    strongest lights of the scene; the ambient cube defaults to the world colour.
+    strongest lights of the scene; the ambient cube defaults to the world colour. ``asset``
+    marks the node group as an asset with a preview (from the model, no render).
     """
     context = context or bpy.context
     prefs = addon_preferences(context)
@@ -78,6 +80,10 @@ def import_vmt(
         bpy.data.materials.remove(old)
         mat.name = old_name
     record(mat, path, material, warnings)
+    if asset:
+        from .assets import mark_group_asset
+
+        mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)
     if assign:
         for obj in context.selected_objects:
             if obj.type == "MESH":

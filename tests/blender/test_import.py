@@ -184,3 +184,21 @@ def test_reimport_feeds_the_strongest_lights_at_the_object(addon, empty_scene):
     from source_phong_addon.blender.lights import colour_scale
 
     assert node.inputs["Light 0 Color"].default_value[0] == pytest.approx(200.0 * colour_scale("POINT"), rel=1e-5)
+
+
+def test_node_groups_are_assets_with_a_model_preview(addon, empty_scene):
+    import numpy as np
+
+    from source_phong_addon.blender.importer import import_vmt
+
+    result = import_vmt(SAMPLES[0])
+    group = result.material.node_tree.nodes["Source Phong"].node_tree
+    assert group.asset_data is not None
+    assert "Source Phong" in [t.name for t in group.asset_data.tags]
+    preview = group.preview
+    assert tuple(preview.image_size) == (64, 64)
+    px = np.empty(64 * 64 * 4, dtype=np.float32)
+    preview.image_pixels_float.foreach_get(px)
+    px = px.reshape(64, 64, 4)
+    assert px[32, 32, 3] == 1.0 and px[0, 0, 3] == 0.0  # a sphere on a transparent background
+    assert px[32, 32, :3].max() > 0.05  # lit, not black
