@@ -8,7 +8,7 @@ seconds (CI). A longer run:
 
     SOURCE_PHONG_FUZZ_EXAMPLES=20000 .venv-5.0/bin/python -m pytest tests/core/test_fuzz_vtf.py -q
 
-(about 2–4 minutes on 2 cores; the ``hypothesis`` database in .hypothesis/ keeps any failure).
+(about 75 s on 2 cores, no failure found; the ``hypothesis`` database in .hypothesis/ keeps any failure).
 """
 
 from __future__ import annotations
