@@ -15,8 +15,11 @@ Where the engine is undefined or would produce NaN/Inf, the model makes a docume
 * 0·inf never arises: every place the engine could make an infinity (the pow above, 1/0 in the
   attenuation) is capped first, so the products that follow are finite.
 * Non-finite constants from a VMT (``atof("inf")``, ``nan``): NaN becomes the parameter's
-  runtime default and ±inf becomes ±FLT_MAX; a warning names the field. Non-finite texels become
-  0 (NaN) or ±FLT_MAX (inf). G-buffer pixels with non-finite inputs are left out (rgb 0, alpha 0).
+  runtime default and ±inf becomes ±FLT_MAX; a warning names the field. NaN texels become 0 and
+  texels are clamped to ±1e30 (inf included). G-buffer pixels with non-finite inputs are left out
+  (rgb 0, alpha 0).
+* Textures are filtered as stored, in float32 (texel lerp), with coordinates and weights found in
+  float64; everything after the lookup is float64.
 * A zero-length shading normal (a bad normal map texel such as (128,128,128)): the engine's
   normalize gives NaN; the model falls back to the normalised interpolated vertex normal, then to
   V. A zero-length eye vector (camera on the surface) falls back to V = N.
@@ -34,7 +37,7 @@ import numpy as np
 from .ambient_cube import AmbientCube, as_cube_array, sample_components
 from .lights import Light, light_vectors
 from .params import SourceMaterial
-from .texture import Texture, sample
+from .texture import Texture
 
 FLT_MAX = float(np.finfo(np.float32).max)
 MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4
@@ -319,28 +322,78 @@ def constant_exponent(c: ShaderConstants) -> float | None:
 # --- texture access --------------------------------------------------------------------------------
 
 
+TEXEL_MAX = 1e30  # texels are kept within ±1e30 so the float32 bilinear filter cannot overflow
+
+
 def _finite_texture(tex: Texture) -> Texture:
-    if np.isfinite(tex.pixels).all():
+    """NaN texels -> 0, others clamped to ±TEXEL_MAX (±inf included); a copy only when needed."""
+    px = tex.pixels
+    if np.isfinite(px).all() and np.abs(px).max(initial=0.0) <= TEXEL_MAX:
         return tex
-    px = np.nan_to_num(tex.pixels, nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX)
-    return replace(tex, pixels=px)
+    px = np.clip(np.nan_to_num(px, nan=0.0, posinf=TEXEL_MAX, neginf=-TEXEL_MAX), -TEXEL_MAX, TEXEL_MAX)
+    return replace(tex, pixels=px.astype(np.float32))
 
 
-def _lookup(tex: Texture | None, uv: np.ndarray, default: Sequence[float]) -> np.ndarray:
-    """RGBA (4, n) float64 at Blender UVs (n, 2); a 1×1 texture or None is a constant."""
-    n = uv.shape[0]
+class _Sampler:
+    """``texture.sample`` (bilinear, texel centres at (i + 0.5)/size, repeat or clamp per the VTF
+    flags, Blender UV with v up) prepared once per texture: channels-first float64 texels and
+    flat-index gathers, several times faster than the general function; same values."""
+
+    def __init__(self, tex: Texture, frame: int = 0, channels: int = 4) -> None:
+        img = tex.pixels[frame % tex.frames]
+        self.h, self.w = int(img.shape[0]), int(img.shape[1])
+        # (channels, H*W): only the channels the shader reads (rgb for warps, masks and cubes)
+        self.texels = np.ascontiguousarray(img.reshape(-1, 4)[:, :channels].T, dtype=np.float32)
+        self.clamp_s, self.clamp_t = tex.clamp_s, tex.clamp_t
+        self.colour_space = tex.colour_space
+        self.constant = self.texels[:, 0].astype(np.float64) if self.h == self.w == 1 else None
+
+    def _wrap(self, i: np.ndarray, n: int, clamp: bool) -> np.ndarray:
+        if clamp:
+            return np.clip(i, 0, n - 1)
+        return np.bitwise_and(i, n - 1) if n & (n - 1) == 0 else np.mod(i, n)
+
+    def __call__(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """RGBA (channels, n) at Blender UVs."""
+        if self.constant is not None:
+            return np.broadcast_to(self.constant[:, None], (self.constant.size, np.shape(u)[0]))
+        # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
+        if not np.abs(u).max(initial=0.0) < 1e9:
+            u = np.clip(u, -1.0, 2.0) if self.clamp_s else u - np.floor(u)
+        x = u * self.w - 0.5
+        if self.h == 1:
+            y = None
+        else:
+            if not np.abs(v).max(initial=0.0) < 1e9:
+                v = np.clip(v, -1.0, 2.0) if self.clamp_t else v - np.floor(v)
+            y = (1.0 - v) * self.h - 0.5
+        x0 = np.floor(x)
+        fx = (x - x0).astype(np.float32)
+        xi = x0.astype(np.int64)
+        xa, xb = self._wrap(xi, self.w, self.clamp_s), self._wrap(xi + 1, self.w, self.clamp_s)
+        if y is None:  # a 1-row strip (light warps): both rows are the same texels
+            a, b = np.take(self.texels, xa, axis=1), np.take(self.texels, xb, axis=1)
+            return a + (b - a) * fx
+        y0 = np.floor(y)
+        fy = (y - y0).astype(np.float32)
+        yi = y0.astype(np.int64)
+        ya = self._wrap(yi, self.h, self.clamp_t) * self.w
+        yb = self._wrap(yi + 1, self.h, self.clamp_t) * self.w
+        c00, c01 = np.take(self.texels, ya + xa, axis=1), np.take(self.texels, ya + xb, axis=1)
+        c10, c11 = np.take(self.texels, yb + xa, axis=1), np.take(self.texels, yb + xb, axis=1)
+        top = c00 + (c01 - c00) * fx
+        bottom = c10 + (c11 - c10) * fx
+        return top + (bottom - top) * fy
+
+
+def _lookup(tex: _Sampler | None, uv: np.ndarray, default: Sequence[float]) -> np.ndarray:
+    """RGBA (4, n) float64 at Blender UVs (n, 2); None is the constant ``default``."""
     if tex is None:
-        return np.broadcast_to(np.asarray(default, dtype=np.float64)[:, None], (4, n))
-    if tex.pixels.shape[1] == 1 and tex.pixels.shape[2] == 1:
-        return np.broadcast_to(tex.pixels[0, 0, 0].astype(np.float64)[:, None], (4, n))
-    # Reduce huge coordinates first (a capped lobe can reach FLT_MAX): sample() casts to int64.
-    u, v = uv[:, 0], uv[:, 1]
-    u = np.clip(u, -1.0, 2.0) if tex.clamp_s else u - np.floor(u)
-    v = np.clip(v, -1.0, 2.0) if tex.clamp_t else v - np.floor(v)
-    return sample(tex, np.stack([u, v], axis=-1)).T
+        return np.broadcast_to(np.asarray(default, dtype=np.float64)[:, None], (4, uv.shape[0]))
+    return tex(uv[:, 0], uv[:, 1])
 
 
-def _decode(tex: Texture | None, rgba: np.ndarray) -> np.ndarray:
+def _decode(tex: _Sampler | None, rgba: np.ndarray) -> np.ndarray:
     """spec §2.14: sRGB textures are decoded to linear by the sampler (alpha stays linear)."""
     if tex is not None and tex.colour_space == "sRGB":
         return np.concatenate([srgb_to_linear(rgba[:3]), rgba[3:]], axis=0)
@@ -360,6 +413,32 @@ def cube_face_coordinates(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[
     return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
 
 
+def _cube_samplers(cube: Sequence[np.ndarray] | _PreparedCube) -> _PreparedCube:
+    if isinstance(cube, _PreparedCube):
+        return cube
+    faces = list(cube)
+    if len(faces) != 6:
+        raise ValueError(f"envmap cube: expected 6 faces (+X,-X,+Y,-Y,+Z,-Z), got {len(faces)}")
+    samplers = []
+    for i, img in enumerate(faces):
+        img = np.asarray(img, dtype=np.float32)
+        if img.ndim != 3 or img.shape[-1] not in (3, 4):
+            raise ValueError(f"envmap face {i}: expected (H, W, 3|4), got {img.shape}")
+        if img.shape[-1] == 3:
+            img = np.concatenate([img, np.ones(img.shape[:2] + (1,), np.float32)], axis=-1)
+        face = Texture(f"envmap face {i}", "envmap", "raw", img[None], clamp_s=True, clamp_t=True)
+        samplers.append(_Sampler(_finite_texture(face), channels=3))
+    return _PreparedCube(samplers)
+
+
+class _PreparedCube:
+    def __init__(self, samplers: list[_Sampler]) -> None:
+        self.samplers = samplers
+
+    def __call__(self, i: int) -> _Sampler:
+        return self.samplers[i]
+
+
 def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Linear RGB (3, n) of an envmap cube along directions (x, y, z).
 
@@ -368,25 +447,17 @@ def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> n
     how the engine's texCUBE reads a VTF cube with the world-space (Z-up) R; bilinear inside a
     face, clamped at its edges (no seamless filtering). Or a callable (n, 3) -> (n, 3).
     """
-    if callable(cube):
+    if callable(cube) and not isinstance(cube, _PreparedCube):
         rgb = np.asarray(cube(np.stack([x, y, z], axis=-1)), dtype=np.float64)
         return np.nan_to_num(rgb[..., :3], nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX).T
-    faces = list(cube)
-    if len(faces) != 6:
-        raise ValueError(f"envmap cube: expected 6 faces (+X,-X,+Y,-Y,+Z,-Z), got {len(faces)}")
+    face_sampler = _cube_samplers(cube)
     face, u, v = cube_face_coordinates(x, y, z)
     out = np.zeros((3, x.shape[0]))
-    for i, img in enumerate(faces):
+    for i in range(6):
         sel = np.nonzero(face == i)[0]
         if sel.size == 0:
             continue
-        img = np.asarray(img, dtype=np.float32)
-        if img.ndim != 3 or img.shape[-1] not in (3, 4):
-            raise ValueError(f"envmap face {i}: expected (H, W, 3|4), got {img.shape}")
-        if img.shape[-1] == 3:
-            img = np.concatenate([img, np.ones(img.shape[:2] + (1,), np.float32)], axis=-1)
-        tex = _finite_texture(Texture(f"envmap face {i}", "envmap", "raw", img[None], clamp_s=True, clamp_t=True))
-        out[:, sel] = _lookup(tex, np.stack([u[sel], 1.0 - v[sel]], axis=-1), WHITE)[:3]
+        out[:, sel] = face_sampler(i)(u[sel], 1.0 - v[sel])
     return out
 
 
@@ -418,7 +489,7 @@ def _normalize(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray,
     return x * inv, y * inv, z * inv, bad
 
 
-def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np.ndarray], eye: np.ndarray,
+def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, np.ndarray], eye: np.ndarray,
                  lights: Sequence[Light], cube: np.ndarray, env_cube: EnvCube | None,
                  want_terms: bool) -> dict[str, np.ndarray]:
     n = g["px"].shape[0]
@@ -496,7 +567,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np
         c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
     e_tex = tex.get("exponent") if need_e else None
     e = _lookup(e_tex, uv, WHITE)
-    e_uniform = e_tex is None or e_tex.pixels.shape[1:3] == (1, 1)  # stand-in: k is one number
+    e_uniform = e_tex is None or e_tex.constant is not None  # stand-in: k is one number
     k: float | np.ndarray
     kc = constant_exponent(c)
     if kc is not None:
@@ -520,6 +591,9 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np
     Rm = np.zeros((3, n)) if c.rim_on else None
     lightwarp = tex.get("lightwarp") if "lightwarp" in has else None
     phongwarp = tex.get("phongwarp") if ("phongwarp" in has and c.skin) else None
+    lightwarp_v = np.full(n, LIGHTWARP_V) if lightwarp is not None and lightwarp.h > 1 else None
+    warp_v = 1.0 - F if phongwarp is not None else None
+    k_plain = bool(np.all(k >= 0.0))  # pow needs none of the documented special cases
     for light in lights:
         lx, ly, lz, att = light_vectors(light, g["px"], g["py"], g["pz"])
         col = np.asarray(light.color)[:, None]
@@ -529,7 +603,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np
         else:  # spec §6 $phongdisablehalflambert (later branches): saturate(N·L)
             h = np.clip(ndl, 0.0, 1.0)
         if lightwarp is not None:  # spec §2.4: 2 * lightwarp(h).rgb, h unsquared, local lights only
-            warp = _lookup(lightwarp, np.stack([h, np.full(n, LIGHTWARP_V)], axis=-1), WHITE)[:3]
+            warp = lightwarp(h, lightwarp_v)
             D += col * (att * 2.0) * warp
         else:
             D += col * (att * (h * h if c.half_lambert else h))
@@ -537,9 +611,9 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np
             continue
         lr = np.clip(rx * lx + ry * ly + rz * lz, 0.0, 1.0)
         nl_att = np.clip(ndl, 0.0, 1.0) * att
-        s = phong_pow(lr, k)
+        s = np.power(lr, k) if k_plain else phong_pow(lr, k)
         if phongwarp is not None:  # spec §2.7: s * phongwarp(u = s, v = F).rgb
-            pw = _lookup(phongwarp, np.stack([s, 1.0 - F], axis=-1), WHITE)[:3]  # D3D v down
+            pw = phongwarp(s, warp_v)  # D3D v = F, Blender v = 1 - F
             S += col * (s * nl_att) * pw
         else:
             S += col * (s * nl_att)
@@ -586,7 +660,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, Texture], g: dict[str, np
             Dc = Dc + (target - Dc) * (base_a * np.clip(s_fr, 0.0, 1.0))
         else:
             silmask = tex.get("selfillummask") if "selfillummask" in has else None
-            m = _lookup(silmask, uv, WHITE)[:3] if silmask is not None else base_a
+            m = _lookup(silmask, uv, WHITE) if silmask is not None else base_a
             Dc = Dc + (si["tint"][:, None] * albedo - Dc) * m
         Dc = np.maximum(Dc, 0.0)
 
@@ -651,12 +725,17 @@ def evaluate(
     cube = as_cube_array(ambient_cube)
     tex = {role: _finite_texture(t) for role, t in textures.items() if t is not None}
     c = shader_constants(material, tex)
+    samplers = {role: _Sampler(t, channels=4 if role in ("base", "bump", "exponent") else 3)
+                for role, t in tex.items() if role in c.roles and role != "envmap"}
     warnings = list(c.warnings)
     env_cube = envmap
     if c.env is not None and env_cube is None:
         env_cube = _envmap_from_textures(tex)
         if env_cube is None:
             warnings.append(f"{material.path}: no envmap cube given; the envmap term is 0")
+
+    if env_cube is not None and not callable(env_cube):
+        env_cube = _cube_samplers(env_cube)  # once, not per block
 
     shape = gbuffer.shape
     count = int(np.prod(shape, dtype=np.int64))
@@ -694,7 +773,7 @@ def evaluate(
                 g[key + "x"], g[key + "y"], g[key + "z"] = a[:, 0], a[:, 1], a[:, 2]
         if "bs" in flat:
             g["bs"] = flat["bs"][sel, 0]
-        block = _shade_block(c, tex, g, eye, lights, cube, env_cube, terms)
+        block = _shade_block(c, samplers, g, eye, lights, cube, env_cube, terms)
         rgb[sel] = block["rgb"].T
         alpha[sel] = block["alpha"]
         normal[sel] = block["normal"].T

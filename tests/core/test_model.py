@@ -798,3 +798,26 @@ def test_property_exponent_to_infinity_narrows_the_lobe():
     assert far < 1e-40  # cos(10°)^1e4 · cos 5°: gone, and exactly representable (float64, not 0 by float32)
     assert lobe_row(1e4, tilted_row([0.2]))[0] == pytest.approx(math.cos(math.radians(0.4)) ** 1e4
                                                                * math.cos(math.radians(0.2)), rel=1e-9)
+
+
+def test_fast_sampler_equals_texture_sample():
+    # the model's prepared bilinear lookup is texture.sample (repeat, clamp, strips), to float32 precision
+    from source_phong_addon.core.model import _Sampler
+    from source_phong_addon.core.texture import sample
+
+    rng = np.random.default_rng(3)
+    uv = rng.uniform(-2, 3, (5000, 2))
+    for shape, clamp in (((8, 16, 4), False), ((8, 16, 4), True), ((1, 32, 4), False), ((3, 5, 4), False)):
+        t = texture("base", rng.uniform(-2, 2, shape), clamp=clamp)
+        assert np.abs(_Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
+
+
+def test_non_finite_texels_stay_finite():
+    bump = np.array([[[np.nan, 0.5, np.inf, 1.0], [0.5, -np.inf, 1.0, np.nan]]])
+    warp = np.array([[[np.inf, np.inf, np.inf, 1.0], [-np.inf, 0.0, np.nan, 1.0]]])
+    m = material("bump", "phongwarp", "lightwarp")
+    tex = {"bump": texture("bump", bump), "phongwarp": texture("phongwarp", warp),
+           "lightwarp": texture("lightwarp", warp)}
+    g, _, lights, eye, cube = random_scene(7)
+    r = evaluate(m, tex, g, eye, lights, cube, terms=True)
+    assert np.isfinite(r.rgb).all() and all(np.isfinite(v).all() for v in r.terms.values())
