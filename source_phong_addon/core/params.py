@@ -89,6 +89,24 @@ class SelfIllum:
 
 
 @dataclass(frozen=True)
+class ProxySpec:
+    """One entry of the material's ``Proxies`` block, as data (run by ``core/proxies.py``).
+
+    ``params``: (lower-case key, raw value) in file order, first occurrence of each key.
+    """
+
+    name: str
+    params: tuple[tuple[str, str], ...]
+    line: int
+
+    def get(self, key: str, default: str | None = None) -> str | None:
+        for k, v in self.params:
+            if k == key:
+                return v
+        return default
+
+
+@dataclass(frozen=True)
 class SourceMaterial:
     """Engine-effective parameters of one material for one profile (spec §7 constants)."""
 
@@ -118,6 +136,7 @@ class SourceMaterial:
     params: Mapping[str, Param] = field(default_factory=lambda: MappingProxyType({}))
     warnings: tuple[str, ...] = ()
     unsupported: tuple[str, ...] = ()
+    proxies: tuple[ProxySpec, ...] = ()  # the Proxies block in order (blocks only)
 
     def has(self, role: str) -> bool:
         return role in self.textures

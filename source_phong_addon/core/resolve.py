@@ -19,6 +19,7 @@ from .params import (
     EnvMap,
     Exponent,
     Param,
+    ProxySpec,
     Rim,
     SelfIllum,
     SourceMaterial,
@@ -435,8 +436,13 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
         unsupported.extend(n for n in mat.flags if n not in INERT)
         warn(f"shader {mat.shader_name!r} is not VertexLitGeneric: only its base texture and $color are resolved")
     if any(p.is_block for p in mat.proxies):
-        unsupported.append("Proxies: " + ", ".join(p.name for p in mat.proxies if p.is_block))
-        warn("Proxies are kept as data, not run: values they write at draw time are not applied")
+        from .proxies import TRANSLATED
+
+        others = [p.name for p in mat.proxies if p.is_block and p.name.lower() not in TRANSLATED]
+        if others:
+            unsupported.append("Proxies: " + ", ".join(others))
+            warn("Proxies not translated to drivers: values they write at draw time are not applied: "
+                 + ", ".join(others))
 
     # --- effective params with their sources ---
     params: dict[str, Param] = {}
@@ -484,6 +490,7 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
         params=MappingProxyType(params),
         warnings=tuple(dict.fromkeys(warnings)),
         unsupported=tuple(dict.fromkeys(unsupported)),
+        proxies=tuple(ProxySpec(p.name, tuple(p.params.items()), p.line) for p in mat.proxies if p.is_block),
     )
 
 

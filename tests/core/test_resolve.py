@@ -189,9 +189,10 @@ def test_textures_normalised_and_colour_spaces():
 
 
 def test_unknown_keys_and_proxies():
-    m = mat(BUMP + ' "$envmapfrensel" "1" Proxies { Sine { resultVar $x } }')
+    m = mat(BUMP + ' "$envmapfrensel" "1" Proxies { Sine { resultVar $x } UniformNoise { resultVar $y } }')
     assert warned(m, "$envmapfrensel is not a VertexLitGeneric parameter")
-    assert "Proxies: Sine" in m.unsupported
+    assert "Proxies: UniformNoise" in m.unsupported  # Sine becomes a driver (core/proxies.py)
+    assert [p.name for p in m.proxies] == ["Sine", "UniformNoise"]
 
 
 def test_sample_alyx_face(samples):
