@@ -57,3 +57,35 @@ def texture_image(texture: Texture, frame: int = 0) -> Any:
 
 def _images_by_key(bpy: Any, key: str) -> list[Any]:
     return [im for im in bpy.data.images if im.get(KEY) == key]
+
+
+def cube_atlas(texture: Texture, frame: int = 0) -> Any:
+    """The envmap cube as one float image: the six faces (+X,-X,+Y,-Y,+Z,-Z, core.texture) stacked,
+    face f's D3D row r (row 0 at the top of the face) at Blender row f * H + r, so that
+    ``nodes.sampling.cube`` addresses texels directly. Linear: an sRGB-space envmap (LDR,
+    spec §2.14) is decoded per texel *before* filtering, as core.model does for cubes."""
+    import bpy
+
+    from ..core.model import srgb_to_linear
+
+    if texture.cube_faces is None:
+        raise ValueError(f"{texture.path}: not a cubemap")
+    key = "cube|" + image_key(texture)
+    for candidate in _images_by_key(bpy, key):
+        return candidate
+    faces = np.asarray(texture.cube_faces[frame % texture.cube_faces.shape[0]], dtype=np.float64)
+    faces = np.nan_to_num(faces, nan=0.0, posinf=3.4e38, neginf=-3.4e38)  # as core.model's _finite_texture
+    if texture.colour_space == "sRGB":
+        faces = np.concatenate([srgb_to_linear(faces[..., :3]), faces[..., 3:]], axis=-1)
+    n, h, w, _ = faces.shape
+    name = ("cube " + image_name(texture))[-63:]
+    img = bpy.data.images.new(name, width=w, height=n * h, alpha=True, float_buffer=True)
+    img.colorspace_settings.name = "Non-Color"
+    img["source_phong_colour_space"] = texture.colour_space
+    img.alpha_mode = "CHANNEL_PACKED"
+    if hasattr(img, "use_half_precision"):
+        img.use_half_precision = False
+    img.pixels.foreach_set(np.ascontiguousarray(faces.reshape(n * h, w, 4), dtype=np.float32).ravel())
+    img.update()
+    img[KEY] = key
+    return img

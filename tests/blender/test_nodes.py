@@ -206,6 +206,8 @@ def test_sample_group_snapshot(empty_scene, vmt):
     for role in ("lightwarp", "phongwarp"):
         if m.has(role):
             images[role] = (bpy.data.images.new(role, 4, 4, float_buffer=True), True)
+    if m.envmap is not None:
+        images["envmap"] = (bpy.data.images.new("cube envmap", 4, 24, float_buffer=True), True)  # 6 stacked faces
     spec = specialise(m, KINDS, images={r: im.name for r, (im, _) in images.items()})
     tree = build_group(spec, bpy, images)
     assert not (_idnames(tree) & DEPRECATED)

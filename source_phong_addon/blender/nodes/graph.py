@@ -25,6 +25,7 @@ _SCALAR_OPS: dict[str, Callable[..., float]] = {
     "MAXIMUM": max,
     "MINIMUM": min,
     "GREATER_THAN": lambda a, b: 1.0 if a > b else 0.0,
+    "LESS_THAN": lambda a, b: 1.0 if a < b else 0.0,
     "SQRT": lambda a: math.sqrt(a) if a > 0 else 0.0,
 }
 
@@ -85,6 +86,15 @@ class Graph:
         n = self.node("ShaderNodeMath", operation=op, use_clamp=clamp)
         self.feed(n.inputs[0], a)
         self.feed(n.inputs[1], b)
+        return n.outputs[0]
+
+    def madd(self, a: Value, b: Value, c: Value) -> Value:
+        """a * b + c in one Math node (MULTIPLY_ADD)."""
+        if is_const(a) and is_const(b) and is_const(c):
+            return float(a) * float(b) + float(c)
+        n = self.node("ShaderNodeMath", operation="MULTIPLY_ADD")
+        for i, v in enumerate((a, b, c)):
+            self.feed(n.inputs[i], v)
         return n.outputs[0]
 
     def add(self, a: Value, b: Value) -> Value:

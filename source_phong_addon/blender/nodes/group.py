@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from .graph import Graph, Value, is_const
+from .sampling import bilinear, cube
 from .specialise import Specialisation
 
 # Group input (name, socket type, default); defaults are the SDK runtime defaults (spec §1.1).
@@ -51,7 +52,7 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
             s.append(("Rim Mask", _FLOAT, 0.0))
     if spec.envmap:
         s += [("Envmap Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Envmap Fresnel", _FLOAT, 0.0)]
-        s += [("Envmap Mask", _FLOAT, 1.0)]
+        s += [("Envmap Mask", _FLOAT, 1.0), ("Envmap Scale", _FLOAT, 1.0)]
     if spec.selfillum:
         s += [("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Selfillum Mask", _FLOAT, 0.0)]
     for face in AMBIENT_FACES:
@@ -124,13 +125,10 @@ class _ShaderBody:
         return total
 
     def texture(self, role: str, vector: Value) -> Any:
-        """Sample the group's own (warp) image; ``images[role]`` = (image, clamp)."""
-        g = self.g
+        """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py);
+        ``images[role]`` = (image, clamp)."""
         image, clamp = self.images[role]
-        node = g.node("ShaderNodeTexImage", interpolation="Linear", extension="EXTEND" if clamp else "REPEAT")
-        node.image = image
-        g.feed(node.inputs["Vector"], vector)
-        return node.outputs["Color"]
+        return bilinear(self.g, image, vector, clamp_s=clamp, clamp_t=clamp, alpha=False)[0]
 
     def build(self) -> None:
         g, spec = self.g, self.spec
@@ -213,8 +211,9 @@ class _ShaderBody:
         if spec.envmap:
             em = self.input("Envmap Mask")
             fres = g.lerp(1.0, F, self.input("Envmap Fresnel"))
-            cube = self.environment(R)
-            env = g.vmul(g.vmul(cube, self.input("Envmap Tint")), g.mul(fres, em))
+            cube_rgb = self.environment(R)
+            scale = g.mul(self.input("Envmap Scale"), g.mul(fres, em))  # ENV_MAP_SCALE (spec §2.12)
+            env = g.vmul(g.vmul(cube_rgb, self.input("Envmap Tint")), scale)
 
         # spec §2.8 mask, Fresnel, boost
         if not spec.phongwarp:
@@ -276,11 +275,8 @@ class _ShaderBody:
         return g.vscale(color, att), L
 
     def environment(self, R: Value) -> Value:
-        g = self.g
-        node = g.node("ShaderNodeTexEnvironment", interpolation="Linear")
-        node.image = self.images["envmap"][0]
-        g.feed(node.inputs["Vector"], R)
-        return node.outputs["Color"]
+        """cube(R).rgb: the envmap atlas (images.cube_atlas) as core.model.sample_cube."""
+        return cube(self.g, self.images["envmap"][0], R)
 
 
 def node_count(tree: Any) -> int:

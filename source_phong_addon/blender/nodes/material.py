@@ -14,8 +14,9 @@ from ...core.ambient_cube import AmbientCube
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
 from .. import images as images_mod
-from .graph import Graph, Value
+from .graph import Graph, Value, is_const
 from .group import build_group
+from .sampling import bilinear
 from .specialise import Specialisation, specialise
 
 # G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
@@ -63,6 +64,9 @@ def build_material(
         if role in tex and material.has(role):
             t = tex[role]
             group_images[role] = (images_mod.texture_image(t), t.clamp_s or role == "lightwarp")
+    env_tex = tex.get("envmap")
+    if material.envmap is not None and env_tex is not None and env_tex.is_cubemap and not env_tex.stand_in:
+        group_images["envmap"] = (images_mod.cube_atlas(env_tex), True)  # faces clamp (sampling.cube)
     spec = specialise(
         material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber,
         roles=frozenset(tex),
@@ -88,7 +92,7 @@ def build_material(
                if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
     if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb)
+        base_rgb = srgb_decode(g, base_rgb) if not is_const(base_rgb) else _srgb_const(base_rgb)
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
 
     normal = _shading_normal(g, material, bump_rgb)
@@ -106,7 +110,10 @@ def build_material(
         g.feed(inputs["Exponent Map Alpha"], e_a)
     set_parameters(node, material, spec)
     if spec.envmap:
-        em = g.lerp(base_a, mask, 1.0 if material.envmap.normalmap_alpha_mask else 0.0)  # spec §2.11
+        si_fresnel = material.selfillum is not None and material.selfillum.fresnel
+        inv = 1.0 if material.invert_phong_mask else 0.0
+        nmae = 1.0 if material.envmap.normalmap_alpha_mask else 0.0
+        em = g.lerp(base_a, inv if si_fresnel else mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
         if material.invert_phong_mask:
             em = g.sub(1.0, em)
         g.feed(inputs["Envmap Mask"], em)
@@ -171,45 +178,69 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
     if m.envmap is not None:
         put("Envmap Tint", tuple(m.envmap.tint))
         put("Envmap Fresnel", float(m.envmap.fresnel))
+        put("Envmap Scale", float(m.envmap.scale))
     if m.selfillum is not None:
         put("Selfillum Tint", tuple(m.selfillum.tint))
 
 
 SRGB_GROUP = "Source Phong sRGB decode"
+SRGB_THRESHOLD = 0.04045
 
 
 def srgb_decode(g: Graph, rgb: Any) -> Any:
-    """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), via a shared group."""
-    import bpy
-
-    group = bpy.data.node_groups.get(SRGB_GROUP)
-    if group is None:
-        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
-        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
-        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
-        sg = Graph(group)
-        inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
-        sep = sg.node("ShaderNodeSeparateColor")
-        sg.links.new(inp.outputs[0], sep.inputs[0])
-        comb = sg.node("ShaderNodeCombineColor")
-        for i in range(3):
-            c = sep.outputs[i]
-            low = sg.math("DIVIDE", c, 12.92)
-            high = sg.math("POWER", sg.math("DIVIDE", sg.add(c, 0.055), 1.055), 2.4)
-            sg.feed(comb.inputs[i], sg.lerp(low, high, sg.math("GREATER_THAN", c, 0.04045)))
-        sg.links.new(comb.outputs[0], out.inputs[0])
+    """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), in 6 vector nodes:
+    c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4, the branch chosen per channel by
+    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it, c <= 1.04)."""
+    group = _srgb_group()
     node = g.node("ShaderNodeGroup")
     node.node_tree = group
     g.links.new(rgb, node.inputs[0])
     return node.outputs[0]
 
 
+def _srgb_const(rgb: tuple) -> tuple[float, float, float]:
+    from ...core.model import srgb_to_linear
+
+    return tuple(float(v) for v in srgb_to_linear(rgb[:3]))  # type: ignore[return-value]
+
+
+def _srgb_group() -> Any:
+    import bpy
+
+    group = bpy.data.node_groups.get(SRGB_GROUP)
+    if group is not None and group.get("source_phong_version") == 2:
+        return group
+    if group is None:
+        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
+        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
+        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+    group.nodes.clear()
+    group["source_phong_version"] = 2
+    sg = Graph(group)
+    inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
+    c = inp.outputs[0]
+    low = sg.vmath("SCALE", c, scale=1.0 / 12.92)
+    shifted = sg.node("ShaderNodeVectorMath", operation="MULTIPLY_ADD")
+    sg.links.new(c, shifted.inputs[0])
+    shifted.inputs[1].default_value = (1.0 / 1.055,) * 3
+    shifted.inputs[2].default_value = (0.055 / 1.055,) * 3
+    gamma = sg.node("ShaderNodeGamma")  # pow per channel for a positive base (both engines)
+    sg.links.new(shifted.outputs[0], gamma.inputs["Color"])
+    gamma.inputs["Gamma"].default_value = 2.4
+    step = sg.node("ShaderNodeVectorMath", operation="CEIL")
+    sg.links.new(sg.vmath("SUBTRACT", c, (SRGB_THRESHOLD,) * 3), step.inputs[0])
+    mix = sg.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=True)
+    sg.links.new(step.outputs[0], mix.inputs[1])
+    sg.links.new(low, mix.inputs[4])
+    sg.links.new(gamma.outputs[0], mix.inputs[5])
+    sg.links.new(mix.outputs[1], out.inputs[0])
+    return group
+
+
 def _image_lookup(g: Graph, texture: Texture, uv: Any) -> tuple[Any, Any]:
-    node = g.node("ShaderNodeTexImage", interpolation="Linear")
-    node.image = images_mod.texture_image(texture)
-    node.extension = "EXTEND" if (texture.clamp_s and texture.clamp_t) else "REPEAT"
-    g.links.new(uv, node.inputs["Vector"])
-    return node.outputs["Color"], node.outputs["Alpha"]
+    """Exact bilinear (sampling.py) of the texture's image at the mesh UV."""
+    image = images_mod.texture_image(texture)
+    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t)
 
 
 def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:

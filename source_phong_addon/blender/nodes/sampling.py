@@ -1,0 +1,152 @@
+"""Exact texture filtering in nodes: the bilinear of ``core.texture.sample`` from 4 'Closest' taps.
+
+Why: EEVEE filters on the GPU (sampler weights of a few bits, and whatever the driver does), so
+its Linear lookups of a sharp texture (a checker) differ from the model's float bilinear by many
+8-bit levels at texel edges, while Cycles filters in float. Doing the bilinear in the material
+from four nearest-texel lookups placed at texel *centres* (where any rounding of the coordinate
+still lands on the same texel) with float weights gives the model's value in both engines.
+
+Coordinates are Blender's (v up; images are stored bottom row first, blender/images.py): the
+bilinear weights are symmetric, so this is the same filter as the model's top-down one.
+
+Envmap cubes (spec §2.11) are one atlas image, the six faces stacked (``images.cube_atlas``),
+looked up with the major-axis face rule of ``core.model.cube_face_coordinates`` and a bilinear
+clamped at each face's edges, as ``core.model.sample_cube``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .graph import Graph, Value
+
+EXACT = True  # module default: exact 4-tap filtering (False: the engines' own Linear filtering)
+
+
+def _vnode(g: Graph, op: str, *inputs: Value) -> Any:
+    n = g.node("ShaderNodeVectorMath", operation=op)
+    for i, v in enumerate(inputs):
+        g.feed(n.inputs[i], v)
+    return n.outputs[0]
+
+
+def _mix_vec(g: Graph, a: Any, b: Any, t: Value) -> Any:
+    """(1 - t) a + t b on colours/vectors (Mix node, uniform factor)."""
+    n = g.node("ShaderNodeMix", data_type="VECTOR")
+    g.feed(n.inputs[0], t)
+    g.feed(n.inputs[4], a)
+    g.feed(n.inputs[5], b)
+    return n.outputs[1]
+
+
+def _mix_float(g: Graph, a: Any, b: Any, t: Value) -> Any:
+    n = g.node("ShaderNodeMix", data_type="FLOAT")
+    n.clamp_factor = False
+    g.feed(n.inputs[0], t)
+    g.feed(n.inputs[2], a)
+    g.feed(n.inputs[3], b)
+    return n.outputs[0]
+
+
+def _tap(g: Graph, image: Any, vector: Any, extension: str) -> tuple[Any, Any]:
+    node = g.node("ShaderNodeTexImage", interpolation="Closest", extension=extension)
+    node.image = image
+    g.links.new(vector, node.inputs["Vector"])
+    return node.outputs["Color"], node.outputs["Alpha"]
+
+
+def constant_texel(image: Any) -> tuple[tuple[float, float, float], float] | None:
+    """A 1×1 image is one value (the model reads it as a constant too): fold it."""
+    if tuple(image.size) != (1, 1):
+        return None
+    r, gg, b, a = (float(v) for v in image.pixels[:4])
+    return (r, gg, b), a
+
+
+def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t: bool = False,
+             alpha: bool = True, exact: bool | None = None) -> tuple[Value, Value]:
+    """(rgb, alpha) of ``image`` at ``uv``: core.texture.sample (texel centres at (i + 0.5)/size,
+    repeat, or clamp per axis), as float math around four Closest lookups."""
+    const = constant_texel(image)
+    if const is not None:
+        return const
+    exact = EXACT if exact is None else exact
+    both = clamp_s and clamp_t
+    if not exact:
+        node = g.node("ShaderNodeTexImage", interpolation="Linear", extension="EXTEND" if both else "REPEAT")
+        node.image = image
+        g.feed(node.inputs["Vector"], uv)
+        return node.outputs["Color"], node.outputs["Alpha"]
+    w, h = (int(v) for v in image.size)
+    p = _vnode(g, "MULTIPLY_ADD", uv, (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
+    p0 = _vnode(g, "FLOOR", p)
+    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    scale = (1.0 / w, 1.0 / h, 0.0)
+    extension = "EXTEND" if both else "REPEAT"  # wrap/clamp of the integer taps by the sampler
+    mixed = (clamp_s or clamp_t) and not both
+    lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
+    hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
+    taps = []
+    for dy in (0, 1):
+        for dx in (0, 1):
+            if mixed:  # one clamped axis: clamp that index here, let REPEAT wrap the other
+                idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", _vnode(g, "ADD", p0, (dx, dy, 0.0)), lo), hi)
+                vec = _vnode(g, "MULTIPLY_ADD", idx, scale, (0.5 / w, 0.5 / h, 0.0))
+            else:
+                vec = _vnode(g, "MULTIPLY_ADD", p0, scale, ((dx + 0.5) / w, (dy + 0.5) / h, 0.0))
+            taps.append(_tap(g, image, vec, extension))
+    (c00, a00), (c10, a10), (c01, a01), (c11, a11) = taps
+    rgb = _mix_vec(g, _mix_vec(g, c00, c10, fx), _mix_vec(g, c01, c11, fx), fy)
+    a: Value = 1.0
+    if alpha:
+        a = _mix_float(g, _mix_float(g, a00, a10, fx), _mix_float(g, a01, a11, fx), fy)
+    return rgb, a
+
+
+def _ge(g: Graph, a: Value, b: Value) -> Value:
+    """a >= b as 1/0 (the model's comparisons are >=)."""
+    return g.sub(1.0, g.math("LESS_THAN", a, b))
+
+
+def cube_face_coordinates(g: Graph, R: Value) -> tuple[Value, Value, Value]:
+    """core.model.cube_face_coordinates in nodes: (face 0..5, u, v) with D3D face coordinates
+    (u right, v down), major axis by >= ties, sc/tc per face; each term is a 0/1 selection."""
+    x, y, z = g.separate(R)
+    ax, ay, az = g.separate(_vnode(g, "ABSOLUTE", R))
+    xm = g.mul(_ge(g, ax, ay), _ge(g, ax, az))
+    ym = g.mul(g.sub(1.0, xm), _ge(g, ay, az))
+    zm = g.sub(g.sub(1.0, xm), ym)
+    sx, sy, sz = _ge(g, x, 0.0), _ge(g, y, 0.0), _ge(g, z, 0.0)
+    ma = g.add(g.add(g.mul(xm, ax), g.mul(ym, ay)), g.mul(zm, az))
+    face = g.add(g.add(g.mul(xm, g.sub(1.0, sx)), g.mul(ym, g.sub(3.0, sy))), g.mul(zm, g.sub(5.0, sz)))
+
+    def sign(s: Value) -> Value:  # 0/1 -> -1/+1
+        return g.madd(s, 2.0, -1.0)
+
+    sc = g.add(g.add(g.mul(g.mul(xm, z), g.sub(0.0, sign(sx))), g.mul(ym, x)), g.mul(g.mul(zm, x), sign(sz)))
+    tc = g.add(g.mul(g.sub(0.0, y), g.add(xm, zm)), g.mul(g.mul(ym, z), sign(sy)))
+    u = g.madd(g.math("DIVIDE", sc, ma), 0.5, 0.5)
+    v = g.madd(g.math("DIVIDE", tc, ma), 0.5, 0.5)
+    return face, u, v
+
+
+def cube(g: Graph, atlas: Any, R: Value) -> Value:
+    """Linear rgb of an envmap cube atlas along R: core.model.sample_cube (bilinear, clamped at
+    the edges of each face, no seamless filtering)."""
+    w, h6 = (int(v) for v in atlas.size)
+    h = h6 // 6
+    face, u, v = cube_face_coordinates(g, R)
+    p = _vnode(g, "MULTIPLY_ADD", g.combine(u, v, 0.0), (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
+    p0 = _vnode(g, "FLOOR", p)
+    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    # atlas row of face f, D3D row r: f * h + r (images.cube_atlas)
+    offset = g.combine(0.5 / w, g.madd(face, 1.0 / 6.0, 0.5 / h6), 0.0)
+    scale = (1.0 / w, 1.0 / h6, 0.0)
+    taps = []
+    for dy in (0, 1):
+        for dx in (0, 1):
+            idx = _vnode(g, "ADD", p0, (float(dx), float(dy), 0.0)) if (dx or dy) else p0
+            idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", idx, (0.0, 0.0, 0.0)), (w - 1.0, h - 1.0, 0.0))
+            taps.append(_tap(g, atlas, _vnode(g, "MULTIPLY_ADD", idx, scale, offset), "EXTEND")[0])
+    c00, c10, c01, c11 = taps
+    return _mix_vec(g, _mix_vec(g, c00, c10, fx), _mix_vec(g, c01, c11, fx), fy)
