@@ -20,6 +20,7 @@ from ..harness.materials import load
 from .lights import scene_lights, world_ambient
 from .nodes.material import build_material
 from .preferences import addon_preferences
+from .proxies import apply_proxies
 
 
 @dataclass
@@ -74,6 +75,8 @@ def import_vmt(
 
     old = find_imported(path)
     mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+    fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
+    warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
     if old is not None:
         old_name = old.name
         old.user_remap(mat)

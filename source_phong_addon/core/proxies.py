@@ -87,8 +87,10 @@ class _Ops:
         self.t = t
         self.bindings: list[tuple[str, str]] = []
 
-    def bind(self, a: Scalar) -> Scalar:
-        if isinstance(a, str) and len(a) > BIND_OVER:
+    def bind(self, a: Scalar, over: int = BIND_OVER) -> Scalar:
+        """Name ``a`` when it is longer than ``over`` (pass a small ``over`` for an operand the
+        expression repeats)."""
+        if isinstance(a, str) and len(a) > over:
             name = f"v{len(self.bindings)}"
             self.bindings.append((name, a))
             return name
@@ -325,12 +327,12 @@ class _Run:
                 return True
             if kind == "selectfirstifnonzero":
                 if rtype == "vector":
-                    a, b = self.vec(s1, n), self.vec(s2, n)
+                    a, b = [o.bind(c, over=24) for c in self.vec(s1, n)], self.vec(s2, n)
                     # Vector::IsZero(0.01) looks at x, y, z
                     nz = o.any_([o.cmp(o.fn("abs", c), 0.01, ">=") for c in (a + [0.0] * 3)[:3]])
                     self.write_vec(_ref(result)[0], [o.cond(nz, x, y) for x, y in zip(a, b, strict=True)])
                 else:
-                    a, b = self.read(s1), self.read(s2)
+                    a, b = o.bind(self.read(s1), over=24), self.read(s2)
                     self.write_float(result, o.cond(o.cmp(a, 0.0, "!="), a, b))
                 return True
 
@@ -344,6 +346,7 @@ class _Run:
                 # Divide: x / y, or x where y == 0 (the float case)
                 if isinstance(y, float):
                     return o.div(x, y) if y != 0 else x
+                x, y = o.bind(x, over=24), o.bind(y, over=24)
                 return o.cond(o.cmp(y, 0.0, "!="), o.div(x, y), x)
 
             if rtype == "vector":
@@ -457,6 +460,7 @@ def gamma_table_expr(o: _Ops, x: Scalar) -> Scalar:
     if isinstance(x, float):
         return (1.0 if x >= 0.95 else 0.0 if x < 0.0 else (math.floor(x * 255.0 + 0.5) / 255.0) ** 2.2) \
             if x <= 1.0 else x
+    x = o.bind(x, over=8)  # used four times
     q = o.fn("pow", o.div(o.fn("floor", o.add(o.mul(x, 255.0), 0.5)), 255.0), 2.2)
     return o.cond(o.cmp(x, 1.0, ">"), x, o.cond(o.cmp(x, 0.95, ">="), 1.0, o.cond(o.cmp(x, 0.0, "<"), 0.0, q)))
 

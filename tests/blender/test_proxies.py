@@ -1,0 +1,131 @@
+"""Proxies become drivers that evaluate, in real Blender, to the reference evaluator's values."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from source_phong_addon.core import proxies as core
+
+GLIDE = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "vmt" / "StyledStrike__gmod-glide"
+
+VMT = """VertexLitGeneric
+{
+    $basetexture glide/effects/afterburner_base
+    $phong 1
+    $phongexponent 20
+    $phongboost 2
+    $color "[1 0.5 0.25]"
+    $selfillum 1
+    $half 0.5
+    Proxies
+    {
+        Sine { sinePeriod 2 sineMin 1 sineMax 3 timeOffset 0.25 resultVar $phongboost }
+        LinearRamp { rate 0.125 initialValue 0.1 resultVar $ramp }
+        Multiply { srcVar1 $ramp srcVar2 $half resultVar "$color[1]" }
+        Clamp { srcVar1 $ramp min 0 max 0.4 resultVar "$selfillumtint[2]" }
+        Divide { srcVar1 $ramp srcVar2 $zero resultVar $phongexponent }
+        TextureScroll { textureScrollVar $basetexturetransform textureScrollRate 0.3 textureScrollAngle 120 }
+        AnimatedTexture { animatedTextureVar $basetexture animatedTextureFrameNumVar $frame
+                          animatedTextureFrameRate 10 }
+        UniformNoise { resultVar $noise }
+    }
+}
+"""
+
+
+@pytest.fixture
+def imported(empty_scene, tmp_path):
+    import bpy
+
+    from source_phong_addon.blender.importer import import_vmt
+
+    folder = tmp_path / "materials" / "models" / "t"
+    folder.mkdir(parents=True)
+    path = folder / "anim.vmt"
+    path.write_text(VMT)
+    scene = empty_scene
+    scene.render.fps, scene.render.fps_base = 30, 1.0
+    result = import_vmt(path, roots=[GLIDE], profile="sdk2013-mp")
+    bpy.ops.mesh.primitive_plane_add()
+    obj = bpy.context.active_object
+    obj.data.materials.append(result.material)  # drivers of a material run once an object uses it
+    return bpy, scene, result
+
+
+def _at(bpy, scene, frame):
+    scene.frame_set(frame)
+    bpy.context.view_layer.update()
+
+
+def test_group_inputs_follow_the_reference_at_chosen_frames(imported):
+    bpy, scene, result = imported
+    mat, m = result.material, result.source
+    node = mat.node_tree.nodes["Source Phong"]
+    assert "Proxies: UniformNoise" in m.unsupported
+    assert not any("Sine" in u for u in m.unsupported)
+    drivers = mat.node_tree.animation_data.drivers
+    assert len(drivers) >= 4 and all(d.driver.is_simple_expression for d in drivers)
+    checked = 0
+    for frame in (0, 1, 7, 20, 45, 96):
+        _at(bpy, scene, frame)
+        ref = core.reference_targets(m, frame / 30.0, {"$basetexture": 23})
+        for name in ("Phong Boost", "Color", "Selfillum Tint", "Phong Exponent"):
+            want = ref.inputs[name]
+            got = node.inputs[name].default_value
+            got = [got] if isinstance(got, float) else list(got)[: len(want)]
+            assert got == pytest.approx(list(want), rel=1e-5, abs=1e-6), (name, frame)
+            checked += 1
+    assert checked == 24
+    # independent of the reference: Sine by hand at frame 45 (t = 1.5 s)
+    _at(bpy, scene, 45)
+    want = (3 - 1) * (math.sin(2 * math.pi * (1.5 - 0.25) / 2) * 0.5 + 0.5) + 1
+    assert node.inputs["Phong Boost"].default_value == pytest.approx(want, rel=1e-6)
+    ramp = 0.125 * 1.5 + 0.1
+    assert node.inputs["Phong Exponent"].default_value == pytest.approx(ramp, rel=1e-6)  # $zero: x / 0 = x
+    assert node.inputs["Color"].default_value[1] == pytest.approx(
+        (math.floor(ramp * 0.5 * 255 + 0.5) / 255) ** 2.2, rel=1e-5)
+    assert node.inputs["Color"].default_value[0] == pytest.approx(1.0)
+
+
+def test_texture_scroll_drives_a_mapping_node(imported):
+    bpy, scene, result = imported
+    tree = result.material.node_tree
+    (mapping,) = [n for n in tree.nodes if n.bl_idname == "ShaderNodeMapping"]
+    assert mapping.inputs["Vector"].links[0].from_node.bl_idname == "ShaderNodeUVMap"
+    assert mapping.outputs["Vector"].links  # it feeds the base lookups (and only those)
+    for frame in (0, 13, 77):
+        _at(bpy, scene, frame)
+        t = frame / 30.0
+        s = t * math.cos(math.radians(120)) * 0.3
+        tt = t * math.sin(math.radians(120)) * 0.3
+        s, tt = s - math.floor(s), tt - math.floor(tt)
+        loc = mapping.inputs["Location"].default_value
+        assert (loc[0], loc[1]) == pytest.approx((s, -tt), abs=1e-6)  # v = 1 - t, scale 1
+
+
+def test_animated_texture_selects_one_image_per_frame(imported):
+    bpy, scene, result = imported
+    tree = result.material.node_tree
+    images = [n for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage"]
+    base = [n for n in images if n.image.name.startswith("glide/effects/afterburner_base")]
+    # one image per VTF frame, sampled by every lookup (tap) of the base texture
+    assert len({n.image.name for n in base}) == 23 and len(base) % 23 == 0
+    (sel,) = [n for n in tree.nodes if n.bl_idname == "ShaderNodeValue" and n.label == "Source base frame"]
+    for frame in (0, 2, 3, 40, 70):
+        _at(bpy, scene, frame)
+        assert sel.outputs[0].default_value == float(int(10 * frame / 30.0) % 23)
+    from source_phong_addon.harness.materials import load
+
+    _, textures, _ = load(Path(result.material["source_phong_vmt"]), roots=[GLIDE])
+    tex = textures["base"]
+    by_name = {n.image.name: n.image for n in base}
+    for k in (1, 22):
+        img = by_name[f"{tex.path}#{k}"[-63:]]
+        px = np.empty(len(img.pixels), dtype=np.float32)
+        img.pixels.foreach_get(px)
+        w, h = tex.size
+        assert np.array_equal(px.reshape(h, w, 4)[::-1], tex.pixels[k])
