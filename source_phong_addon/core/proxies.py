@@ -421,10 +421,30 @@ def run_chain(material: SourceMaterial, t: Scalar, frame_counts: Mapping[str, in
     ops = _Ops(t)
     r = _Run(material, ops, frame_counts)
     done = []
+    # variables an untranslated proxy writes have unknown values: what reads them keeps its
+    # static value (a black $color from an unrun "YellowLevel" would be worse than no animation)
+    unknown: dict[str, str] = {}
     for p in material.proxies:
-        if p.name.lower() in TRANSLATED and r.run(p):
+        outs = [_ref(v)[0] for k, v in p.params if k in _RESULT_KEYS]
+        if p.name.lower() not in TRANSLATED:
+            unknown.update((o, p.name) for o in outs)
+            continue
+        reads = [_ref(v)[0] for k, v in p.params if k not in _RESULT_KEYS and v.strip().startswith("$")]
+        bad = [n for n in reads if n in unknown]
+        if bad:
+            unknown.update((o, unknown[bad[0]]) for o in outs)
+            r.notes.append(f"{material.path}:{p.line}: proxy {p.name} reads {bad[0]}, written by the "
+                           f"unsupported proxy {unknown[bad[0]]}: not animated")
+            continue
+        if r.run(p):
             done.append(p.name)
-    return Chain(r.values, r.written, ops.bindings, r.notes, done)
+            for o in outs:
+                unknown.pop(o, None)
+    written = [w for w in r.written if w not in unknown]
+    return Chain(r.values, written, ops.bindings, r.notes, done)
+
+
+_RESULT_KEYS = ("resultvar", "texturescrollvar", "animatedtextureframenumvar")
 
 
 def time_expr(fps: float) -> str:

@@ -185,3 +185,16 @@ def test_translation_matches_reference(tmp_path_factory, rate, init, angle, fram
     Sine {{ sinePeriod $r resultVar $alpha }}
 }}''', head="$basetexture x\n$phong 1\n$translucent 1\n")
     check(m, frames=(frame,))
+
+
+def test_values_from_unsupported_proxies_leave_the_static_value(tmp_path):
+    m = mat(tmp_path, '''$color2 "[0.5 0.5 0.5]"
+Proxies
+{
+    YellowLevel { resultVar $yellow }
+    Multiply { srcVar1 $color2 srcVar2 $yellow resultVar $color2 }
+    Sine { resultVar $phongboost }
+}''')
+    tg = check(m)
+    assert "Color" not in tg.inputs and "Phong Boost" in tg.inputs
+    assert any("reads $yellow, written by the unsupported proxy YellowLevel" in n for n in tg.notes)
