@@ -43,7 +43,7 @@ def check(args: argparse.Namespace) -> None:
 
 
 def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:
-    from ..harness.compare import compare_layers
+    from ..harness.compare import compare_render
     from ..harness.materials import load
     from ..harness.render import render_material
 
@@ -51,12 +51,14 @@ def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) ->
     result = render_material(material, textures, scene_name=args.scene, engine=args.engine,
                              samples=args.samples, resolution=args.resolution, out=out, uber=args.uber)
     entry = {"material": str(vmt), "exr": str(result.exr), "json": str(result.json),
-             "node_group": result.scene["node_group"], "seconds": result.seconds, "warnings": warnings}
+             "node_group": result.node_group, "seconds": result.seconds, "warnings": warnings}
     if compare:
-        metrics, _ = compare_layers(material, textures, result.layers, result.scene)
+        ref = out.with_name(out.stem + ".ref.exr")
+        metrics = compare_render(material, textures, result.exr, result.json, ref)
+        entry["reference"] = str(ref)
         entry["metrics"] = metrics.as_dict()
         entry["passes"] = metrics.passes()
-    entry["_beauty"] = result.layers["Beauty"]
+    entry["_beauty"] = result.layers["beauty"]
     return entry
 
 
@@ -77,12 +79,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_folder(args: argparse.Namespace, folder: Path) -> int:
-    from ..harness.contact_sheet import contact_sheet, tile
+    from ..harness.contact_sheet import COLUMNS, contact_sheet, tile
 
     out = Path(args.out or "out/render")
     vmts = sorted(folder.rglob("*.vmt"))
     if not vmts:
         raise cli.UsageError(f"{folder}: no .vmt files")
+    columns = min(COLUMNS, len(vmts))
     entries, failed, tiles, lines = [], [], [], []
     for vmt in vmts:
         rel = vmt.relative_to(folder).with_suffix("")
@@ -93,15 +96,24 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
             failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
             lines.append(f"FAILED {rel}: {exc}")
             continue
+        row, col = divmod(len(tiles), columns)  # the sheet has no labels (no fonts): say where each tile is
         tiles.append(tile(entry.pop("_beauty")))
+        entry["tile"] = [row, col]
         m = entry["metrics"]
         verdict = "ok  " if entry["passes"] else "OVER"
-        lines.append(f"{verdict} {str(rel):48s} max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}"
-                     f"  p99 {max(m['p99']):.3f}  ({m['pixels']} px)")
+        lines.append(f"{verdict} tile {len(tiles)} (row {row}, col {col})  {str(rel):44s}"
+                     f" max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}  p99 {max(m['p99']):.3f}"
+                     f"  ({m['pixels']} px)")
         entries.append(entry)
-    sheet = str(contact_sheet(tiles, out / "contact_sheet.png")) if tiles else None
-    payload = {"engine": args.engine, "scene": args.scene, "contact_sheet": sheet, "materials": entries,
-               "failed": failed}
-    text = "\n".join(lines + ([f"contact sheet: {sheet}"] if sheet else []))
+    sheet = str(contact_sheet(tiles, out / "contact_sheet.png", columns=columns)) if tiles else None
+    ok = not failed and all(e["passes"] for e in entries)
+    payload = {"engine": args.engine, "scene": args.scene, "contact_sheet": sheet, "columns": columns,
+               "materials": entries, "failed": failed, "passes": ok}
+    summary = (f"{sum(e['passes'] for e in entries)}/{len(vmts)} materials within {BOUND_TEXT} "
+               f"({args.engine}, {args.scene}, {args.resolution}px)")
+    text = "\n".join(lines + [summary] + ([f"contact sheet: {sheet} ({columns} columns, row-major)"] if sheet else []))
     cli.emit(args, payload, text)
-    return cli.EXIT_OK if not failed and all(e["passes"] for e in entries) else cli.EXIT_FAILED
+    return cli.EXIT_OK if ok else cli.EXIT_FAILED
+
+
+BOUND_TEXT = "2/255 (sRGB 8-bit, non-silhouette pixels)"

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..core.ambient_cube import AmbientCube
-from ..core.lights import light_from_dict
-from ..core.model import GBuffer, evaluate, linear_to_srgb
+from ..core.model import linear_to_srgb
 from ..core.params import SourceMaterial
 from ..core.texture import Texture
 
@@ -83,42 +82,42 @@ def metrics(rendered: np.ndarray, expected: np.ndarray, mask: np.ndarray) -> Met
     )
 
 
-def model_image(
+def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr: str | Path) -> Metrics:
+    """Metrics of a render (its G-buffer EXR + scene file) against a reference EXR written by
+    ``source-phong reference`` (docs/formats.md §4: Reference.RGBA, straight alpha)."""
+    from ..core.scene import read_exr, read_gbuffer, read_scene
+
+    scene = read_scene(scene_json)
+    gbuffer, beauty = read_gbuffer(render_exr, scene.gbuffer)
+    if beauty is None:
+        raise ValueError(f"{render_exr}: the scene's layout names no beauty layer to compare")
+    ref = read_exr(reference_exr)
+    try:
+        rgb = np.stack([ref[f"Reference.{c}"] for c in "RGB"], axis=-1).astype(np.float64)
+        alpha = ref["Reference.A"].astype(np.float64)
+    except KeyError as exc:
+        raise ValueError(f"{reference_exr}: no channel {exc} (expected Reference.R/G/B/A)") from None
+    premultiplied = np.clip(rgb, 0.0, 1.0) * alpha[..., None]  # the render's beauty is premultiplied
+    coverage = gbuffer.coverage if gbuffer.coverage is not None else beauty[..., 3]
+    return metrics(beauty[..., :3], premultiplied, interior(coverage))
+
+
+def compare_render(
     material: SourceMaterial,
     textures: Mapping[str, Texture],
-    layers: Mapping[str, np.ndarray],
-    scene: Mapping[str, Any],
-) -> tuple[np.ndarray, np.ndarray]:
-    """The model on the render's G-buffer: (linear rgb (H, W, 3), alpha (H, W))."""
-    cov = layers["Coverage"][..., 0]
-    gbuffer = GBuffer(
-        position=layers["Position"].astype(np.float64),
-        uv=layers["UV"].astype(np.float64),
-        normal=_unit(layers["Normal"].astype(np.float64)),
-        coverage=cov,
-    )
-    lights = [light_from_dict(d, f"lights[{i}]") for i, d in enumerate(scene["lights"])]
-    cube = AmbientCube(tuple(tuple(c) for c in scene["ambient_cube"]))
-    result = evaluate(material, textures, gbuffer, scene["camera"]["position"], lights, cube)
-    return np.asarray(result.rgb), np.asarray(result.alpha)
+    render_exr: str | Path,
+    scene_json: str | Path,
+    reference_exr: str | Path | None = None,
+) -> Metrics:
+    """The ``reference`` command's path on a render, then :func:`compare_files`: the model is
+    evaluated on the render's own G-buffer, written to ``reference_exr`` (default: beside the
+    render, ``<name>.ref.exr``) and compared with the beauty."""
+    from ..commands.reference_cmd import reference
 
-
-def compare_layers(
-    material: SourceMaterial,
-    textures: Mapping[str, Texture],
-    layers: Mapping[str, np.ndarray],
-    scene: Mapping[str, Any],
-) -> tuple[Metrics, np.ndarray]:
-    """Metrics of a render against the model; also returns the model's premultiplied rgb."""
-    rgb, alpha = model_image(material, textures, layers, scene)
-    premultiplied = np.clip(rgb, 0.0, 1.0) * alpha[..., None]
-    beauty = layers["Beauty"]
-    return metrics(beauty[..., :3], premultiplied, interior(layers["Coverage"][..., 0])), premultiplied
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.where(n > 0, v / np.maximum(n, 1e-30), 0.0)
+    render_exr = Path(render_exr)
+    ref = Path(reference_exr) if reference_exr else render_exr.with_name(render_exr.stem + ".ref.exr")
+    reference(material.path, scene_json, render_exr, ref, material=material, textures=textures)
+    return compare_files(render_exr, scene_json, ref)
 
 
 def worst_of(results: Sequence[Metrics]) -> float:

@@ -11,6 +11,7 @@ from ..core.model import linear_to_srgb
 from ..core.oiio import openimageio
 
 BACKGROUND = 0.18  # linear grey behind transparent pixels
+COLUMNS = 5
 
 
 def tile(beauty: np.ndarray) -> np.ndarray:
@@ -19,7 +20,7 @@ def tile(beauty: np.ndarray) -> np.ndarray:
     return linear_to_srgb(np.clip(rgb, 0.0, 1.0))
 
 
-def contact_sheet(tiles: Sequence[np.ndarray], path: str | Path, columns: int = 5, gap: int = 4) -> Path:
+def contact_sheet(tiles: Sequence[np.ndarray], path: str | Path, columns: int = COLUMNS, gap: int = 4) -> Path:
     """Write the tiles (each (H, W, 3) sRGB 0..1, same size) in a grid to ``path`` (PNG), row-major in
     the order given (the command prints the same order with each material's accuracy line)."""
     if not tiles:

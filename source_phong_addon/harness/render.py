@@ -1,40 +1,43 @@
-"""Headless render of a material on a canonical scene: beauty + G-buffer EXR and OUT.json.
+"""Headless render of a material on a canonical scene: OUT.exr (G-buffer) + OUT.json (scene).
 
 Blender renders with comparison settings (blender_headless.md: pixel-centre samples, Standard
-view, no dither, transparent film) into a multi-part EXR; we read it back by channel name
-(part order differs between engines), rebuild the hi/lo AOVs to full precision and write ONE
-multi-layer float EXR (one part) with the channels of ``LAYERS``, plus ``OUT.json`` describing
-the scene (camera, lights in engine units, ambient cube, material, profile, channel names), so
-the model can be evaluated on exactly the same samples.
+view, no dither, transparent film) into a multi-part EXR. OUT.exr holds the channels of that
+render the model needs, under Blender's own names, written by ``core.scene.write_exr``:
+``ViewLayer.Combined.RGBA`` (beauty, linear, premultiplied) and the node group's AOVs as hi/lo
+pairs (EEVEE stores AOVs as half floats: v = hi + lo/256), with coverage in the third channel of
+the UV's hi AOV. OUT.json is the scene file of docs/formats.md (``core.scene.write_scene``):
+camera, lights in engine units, ambient cube, material, profile and ``gbuffer.layers`` naming
+those channels (``RENDER_LAYOUT``), so ``source-phong reference MATERIAL.vmt --scene OUT.json
+--gbuffer OUT.exr --out REF.exr`` evaluates the model on exactly the same samples.
 """
 
 from __future__ import annotations
 
-import json
-import math
 import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from ..core import lights as core_lights
-from ..core.oiio import openimageio
+from ..core.model import GBuffer
 from ..core.params import SourceMaterial
+from ..core.scene import ChannelSpec, Scene, gbuffer_from_channels, read_exr, write_exr, write_scene
 from ..core.texture import Texture
 from .scenes import build_scene
 
-# layer -> channel names in the EXR we write ("Layer.Channel")
-LAYERS: dict[str, tuple[str, ...]] = {
-    "Beauty": ("R", "G", "B", "A"),  # linear, alpha = coverage x material alpha
-    "Position": ("X", "Y", "Z"),  # world space
-    "Normal": ("X", "Y", "Z"),  # the shading normal the group used (unit, world space)
-    "UV": ("U", "V"),  # Blender UV (v up)
-    "Coverage": ("A",),  # 1 where the mesh was hit
-}
+_VL = "ViewLayer"
+# where each G-buffer layer lives in OUT.exr (and in Blender's render): docs/formats.md §3
+RENDER_LAYOUT: Mapping[str, ChannelSpec] = MappingProxyType({
+    "beauty": ChannelSpec.plain(f"{_VL}.Combined", "RGBA"),
+    "position": ChannelSpec.pair(f"{_VL}.sp_pos_hi", f"{_VL}.sp_pos_lo", "RGB"),
+    "normal": ChannelSpec.pair(f"{_VL}.sp_nrm_hi", f"{_VL}.sp_nrm_lo", "RGB"),
+    "uv": ChannelSpec.pair(f"{_VL}.sp_uv_hi", f"{_VL}.sp_uv_lo", "RG"),
+    "coverage": ChannelSpec.plain(f"{_VL}.sp_uv_hi", "B"),  # 1 where the mesh was hit (material.py)
+})
 ENGINES = {"cycles": "CYCLES", "eevee": None}
 
 
@@ -42,8 +45,10 @@ ENGINES = {"cycles": "CYCLES", "eevee": None}
 class RenderResult:
     exr: Path
     json: Path
-    layers: dict[str, np.ndarray]  # name -> (H, W, C) float32, row 0 at the TOP
-    scene: dict[str, Any]
+    layers: dict[str, np.ndarray]  # G-buffer layer (core.scene names) -> (H, W, C) float64, row 0 at the TOP
+    scene: Scene
+    node_group: str
+    gbuffer: GBuffer
     seconds: dict[str, float] = field(default_factory=dict)
 
 
@@ -124,128 +129,72 @@ def render_material(
         t1 = time.perf_counter()
         bpy.ops.render.render(write_still=True)
         seconds["render"] = time.perf_counter() - t1
-        raw = read_exr_channels(Path(tmp) / "raw.exr")
-    layers = decode_layers(raw)
-    description = describe_scene(canon, material, engine, samples, resolution, mat)
-    write_exr(out, layers)
+        raw = read_exr(Path(tmp) / "raw.exr")
+    channels = {name: raw[name] for spec in RENDER_LAYOUT.values() for name in (*spec.channels, *spec.hi, *spec.lo)
+                if name in raw}
+    gbuffer, beauty = gbuffer_from_channels(channels, RENDER_LAYOUT, f"{engine} render")
+    write_exr(out, channels)
     json_path = out.with_suffix(".json")
-    json_path.write_text(json.dumps(description, indent=2))
-    return RenderResult(out, json_path, layers, description, seconds)
+    description = scene_description(canon, material, engine, samples, resolution, mat, out.name)
+    write_scene(description, json_path)
+    layers = {"beauty": beauty, "position": gbuffer.position, "normal": gbuffer.normal, "uv": gbuffer.uv,
+              "coverage": gbuffer.coverage[..., None]}
+    return RenderResult(out, json_path, layers, description, mat.get("source_phong_group", ""), gbuffer, seconds)
 
 
-def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
-    """Every channel of every part of a (multi-part) EXR by full name, (H, W) float32, top row first."""
-    oiio = openimageio()
-    if oiio is None:
-        raise RuntimeError("OpenImageIO is needed to read multi-part EXRs")
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise RuntimeError(f"{path}: cannot open: {oiio.geterror()}")
-    channels: dict[str, np.ndarray] = {}
-    try:
-        part = 0
-        while inp.seek_subimage(part, 0):
-            spec = inp.spec()
-            px = inp.read_image(part, 0, 0, spec.nchannels, "float")
-            px = np.asarray(px, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
-            for i, name in enumerate(spec.channelnames):
-                channels[name] = px[..., i]
-            part += 1
-    finally:
-        inp.close()
-    return channels
-
-
-def _find(raw: Mapping[str, np.ndarray], layer: str, chans: str) -> np.ndarray:
-    out = []
-    for c in chans:
-        hits = [k for k in raw if k.endswith(f".{layer}.{c}") or k == f"{layer}.{c}"]
-        if not hits:
-            raise KeyError(f"render has no channel {layer}.{c} (has {sorted(raw)[:12]} ...)")
-        out.append(raw[hits[0]])
-    return np.stack(out, axis=-1)
+def read_exr_channels(path: str | Path) -> dict[str, np.ndarray]:
+    """Every channel of a (multi-part) EXR by name (core.scene.read_exr; kept for callers)."""
+    return read_exr(path)
 
 
 def decode_layers(raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Blender's passes -> our LAYERS (hi + lo / 256 rebuilds each AOV vector)."""
-    beauty = _find(raw, "Combined", "RGBA")
-
-    def rebuilt(prefix: str) -> np.ndarray:
-        hi = _find(raw, f"{prefix}_hi", "RGB").astype(np.float64)
-        lo = _find(raw, f"{prefix}_lo", "RGB").astype(np.float64)
-        return hi, hi + lo / 256.0
-
-    _, pos = rebuilt("sp_pos")
-    _, nrm = rebuilt("sp_nrm")
-    uv_hi, uv = rebuilt("sp_uv")
-    coverage = (uv_hi[..., 2:3] > 0.5).astype(np.float32)
-    # lo of uv_hi's coverage channel is not part of UV; rebuild only U, V
-    layers = {
-        "Beauty": beauty.astype(np.float32),
-        "Position": (pos * coverage).astype(np.float32),
-        "Normal": (nrm * coverage).astype(np.float32),
-        "UV": (uv[..., :2] * coverage).astype(np.float32),
-        "Coverage": coverage,
-    }
-    return layers
-
-
-def write_exr(path: Path, layers: Mapping[str, np.ndarray]) -> None:
-    """One part, float32 channels named ``Layer.Channel`` (a multi-layer EXR)."""
-    oiio = openimageio()
-    names: list[str] = []
-    planes: list[np.ndarray] = []
-    for layer, chans in LAYERS.items():
-        data = layers[layer]
-        for i, c in enumerate(chans):
-            names.append(f"{layer}.{c}")
-            planes.append(data[..., i])
-    px = np.ascontiguousarray(np.stack(planes, axis=-1), dtype=np.float32)
-    h, w, n = px.shape
-    spec = oiio.ImageSpec(w, h, n, "float")
-    spec.channelnames = tuple(names)
-    spec.attribute("compression", "zip")
-    outp = oiio.ImageOutput.create(str(path))
-    if outp is None or not outp.open(str(path), spec):
-        raise RuntimeError(f"{path}: cannot write: {oiio.geterror()}")
-    outp.write_image(px)
-    outp.close()
-
-
-def read_layers(path: str | Path) -> dict[str, np.ndarray]:
-    """Read an EXR written by :func:`write_exr` back into LAYERS arrays."""
-    raw = read_exr_channels(Path(path))
-    return {layer: np.stack([raw[f"{layer}.{c}"] for c in chans], axis=-1) for layer, chans in LAYERS.items()}
+    """A raw render's channels -> {"Beauty", "Position", "Normal", "UV", "Coverage"} (H, W, C)
+    float64 by RENDER_LAYOUT (hi + lo / 256), for callers that render themselves."""
+    gbuffer, beauty = gbuffer_from_channels(raw, RENDER_LAYOUT, "render")
+    return {"Beauty": beauty, "Position": gbuffer.position, "Normal": gbuffer.normal, "UV": gbuffer.uv,
+            "Coverage": gbuffer.coverage[..., None]}
 
 
 def describe_scene(canon: Any, material: SourceMaterial, engine: str, samples: int, resolution: int,
-                   mat: Any) -> dict[str, Any]:
-    """OUT.json: everything needed to evaluate the model on the same samples."""
+                   mat: Any, exr_name: str = "") -> dict[str, Any]:
+    """The scene file's JSON object (core.scene.scene_to_dict of :func:`scene_description`)."""
+    from ..core.scene import scene_to_dict
+
+    return scene_to_dict(scene_description(canon, material, engine, samples, resolution, mat, exr_name))
+
+
+def scene_description(canon: Any, material: SourceMaterial, engine: str, samples: int, resolution: int,
+                      mat: Any, exr_name: str = "") -> Scene:
+    """OUT.json (docs/formats.md §1): everything needed to evaluate the model on the same samples."""
+    import bpy
+
     from ..blender.lights import engine_light
+    from ..core.scene import Camera
 
     cam = canon.camera
-    m = cam.matrix_world
-    return {
-        "format": "source-phong-render/1",
-        "material": material.path,
-        "profile": material.profile,
-        "scene": canon.name,
-        "engine": engine,
-        "samples": samples,
-        "resolution": [resolution, resolution],
-        "camera": {
-            "position": list(m.translation),
-            "forward": list(-m.col[2].xyz),
-            "up": list(m.col[1].xyz),
-            "type": cam.data.type,
-            "lens_mm": cam.data.lens,
-            "sensor_width_mm": cam.data.sensor_width,
-            "fov": 2.0 * math.atan(cam.data.sensor_width / (2.0 * cam.data.lens)),
-        },
-        "object": {"name": canon.obj.name, "location": list(canon.obj.matrix_world.translation)},
-        "lights": [core_lights.light_to_dict(engine_light(o)) for o in canon.lights],
-        "ambient_cube": [list(c) for c in canon.ambient.colors],
-        "node_group": mat.get("source_phong_group", ""),
-        "layers": {layer: [f"{layer}.{c}" for c in chans] for layer, chans in LAYERS.items()},
-        "notes": "rows top first; Beauty is linear and premultiplied by alpha; UV v up (Blender)",
-    }
+    q = cam.matrix_world.to_quaternion()
+    camera = Camera(
+        position=tuple(float(v) for v in cam.matrix_world.translation),
+        rotation=(q.w, q.x, q.y, q.z),
+        projection="orthographic" if cam.data.type == "ORTHO" else "perspective",
+        fov=float(cam.data.angle),
+        sensor_fit=cam.data.sensor_fit,
+        ortho_scale=float(cam.data.ortho_scale),
+        clip_start=float(cam.data.clip_start),
+        clip_end=float(cam.data.clip_end),
+    )
+    return Scene(
+        camera=camera,
+        lights=tuple(engine_light(o) for o in canon.lights),
+        ambient_cube=canon.ambient,
+        material=material.path,
+        profile=material.profile,
+        resolution=(resolution, resolution),
+        engine=canon.scene.render.engine,
+        gbuffer=RENDER_LAYOUT,
+        gbuffer_file=exr_name,
+        notes={"scene": canon.name, "samples": samples, "node_group": mat.get("source_phong_group", ""),
+               "blender": bpy.app.version_string, "harness": engine,
+               "object": {"name": canon.obj.name, "location": list(canon.obj.matrix_world.translation)},
+               "rows": "top first; beauty linear, premultiplied by alpha; UV v up (Blender)"},
+    )

@@ -43,12 +43,12 @@ def textured_material() -> tuple[SourceMaterial, dict[str, Texture]]:
 
 
 def _check(material, textures, tmp_path, scene="sphere", resolution=32, uber=False):
-    from source_phong_addon.harness.compare import compare_layers
+    from source_phong_addon.harness.compare import compare_render
     from source_phong_addon.harness.render import render_material
 
     result = render_material(material, textures, scene_name=scene, engine="cycles", resolution=resolution,
                              out=tmp_path / "r.exr", uber=uber)
-    metrics, _ = compare_layers(material, textures, result.layers, result.scene)
+    metrics = compare_render(material, textures, result.exr, result.json)
     assert metrics.pixels > resolution * resolution // 8, metrics
     assert metrics.passes(), metrics.summary()
     return result, metrics
@@ -59,7 +59,7 @@ def _check(material, textures, tmp_path, scene="sphere", resolution=32, uber=Fal
 def test_cycles_textured_material_matches_the_model(empty_scene, tmp_path, scene):
     m, tex = textured_material()
     result, metrics = _check(m, tex, tmp_path, scene=scene)
-    beauty = result.layers["Beauty"][result.layers["Coverage"][..., 0] > 0.5]
+    beauty = result.layers["beauty"][result.layers["coverage"][..., 0] > 0.5]
     assert beauty[:, :3].max() > 0.3  # it is lit, not trivially black
 
 
@@ -68,12 +68,12 @@ def test_cycles_uber_group_gives_the_same_image(empty_scene, tmp_path):
     m, tex = textured_material()
     special, _ = _check(m, tex, tmp_path)
     uber, _ = _check(m, tex, tmp_path / "uber", uber=True)
-    assert "uber" in uber.scene["node_group"]
-    assert np.abs(special.layers["Beauty"] - uber.layers["Beauty"]).max() < 1e-4
+    assert "uber" in uber.node_group and "uber" not in special.node_group
+    assert np.abs(special.layers["beauty"] - uber.layers["beauty"]).max() < 1e-4
 
 
 @pytest.mark.render
-@pytest.mark.parametrize("name", ["exponent_texture_albedo_rim", "lightwarp", "phongwarp", "basealpha_mask"])
+@pytest.mark.parametrize("name", ["exponent_texture_albedo_rim", "lightwarp", "phongwarp", "basealpha_mask", "envmap"])
 def test_cycles_sample_material_matches_the_model(empty_scene, tmp_path, name):
     from source_phong_addon.harness.materials import load
 
@@ -82,23 +82,28 @@ def test_cycles_sample_material_matches_the_model(empty_scene, tmp_path, name):
 
 
 @pytest.mark.render
-def test_exr_and_json_describe_the_samples(empty_scene, tmp_path):
-    from source_phong_addon.harness.render import LAYERS, read_layers
+def test_exr_and_json_are_the_scene_and_gbuffer_formats(empty_scene, tmp_path):
+    """OUT.json is a source-phong-scene/1 file naming OUT.exr's channels (docs/formats.md), read back
+    by core.scene into the same G-buffer the harness compared with."""
+    from source_phong_addon.core.scene import SCENE_FORMAT, read_exr, read_gbuffer, read_scene
 
     m, tex = textured_material()
     result, _ = _check(m, tex, tmp_path, resolution=24)
-    back = read_layers(result.exr)
-    for layer in LAYERS:
-        assert np.array_equal(back[layer], result.layers[layer]), layer
-    scene = json.loads(result.json.read_text())
-    assert scene["layers"]["Normal"] == ["Normal.X", "Normal.Y", "Normal.Z"]
-    assert [light["type"] for light in scene["lights"]] == ["point", "directional", "spot"]
-    assert len(scene["ambient_cube"]) == 6 and scene["camera"]["position"][1] == pytest.approx(-4.5)
-    cov = back["Coverage"][..., 0] > 0.5
-    normals = back["Normal"][cov]
-    assert np.allclose(np.linalg.norm(normals, axis=-1), 1.0, atol=1e-4)
-    # positions lie on the faceted unit sphere (hi/lo split keeps them exact)
-    radius = np.linalg.norm(back["Position"][cov], axis=-1)
+    assert json.loads(result.json.read_text())["format"] == SCENE_FORMAT
+    scene = read_scene(result.json)
+    assert scene.gbuffer_file == result.exr.name and scene.resolution == (24, 24)
+    assert scene.gbuffer["position"].hi == ("ViewLayer.sp_pos_hi.R", "ViewLayer.sp_pos_hi.G", "ViewLayer.sp_pos_hi.B")
+    assert scene.gbuffer["beauty"].channels[0] == "ViewLayer.Combined.R"
+    assert [light.type for light in scene.lights] == ["point", "directional", "spot"]
+    assert len(scene.ambient_cube.colors) == 6 and scene.camera.position[1] == pytest.approx(-4.5)
+    assert scene.notes["node_group"] == result.node_group
+    gb, beauty = read_gbuffer(result.exr, scene.gbuffer)
+    assert np.array_equal(gb.position, result.gbuffer.position) and np.array_equal(beauty, result.layers["beauty"])
+    assert "ViewLayer.Combined.A" in read_exr(result.exr)
+    cov = gb.coverage > 0.5
+    assert np.allclose(np.linalg.norm(gb.normal[cov], axis=-1), 1.0, atol=1e-4)
+    # positions lie on the faceted unit sphere (the hi/lo split keeps them exact)
+    radius = np.linalg.norm(gb.position[cov], axis=-1)
     assert radius.max() <= 1.0 + 1e-5 and radius.min() > 0.997  # facets of the 64 x 32 sphere
 
 
@@ -108,20 +113,40 @@ def _cli(args, timeout):
                           capture_output=True, text=True, timeout=timeout)
 
 
-EEVEE_TEXTURES = ("EEVEE filters the sample checker textures on the GPU (mipmaps, fixed-point bilinear weights); "
-                  "the model's float bilinear differs by up to ~75/255 at checker edges. Known gap: exact "
-                  "4-tap Closest bilinear in the material is the planned fix.")
-NO_ENVMAP = "the node group has no envmap cube lookup yet (the model samples the VTF cube)"
+@pytest.mark.render
+def test_render_then_reference_command_then_compare(tmp_path):
+    """`render` -> `reference MATERIAL --scene OUT.json --gbuffer OUT.exr --out REF.exr` -> compare:
+    the reference command evaluates the model on the render's own G-buffer (within 2/255)."""
+    from source_phong_addon.harness.compare import compare_files
+
+    vmt = SAMPLES / "envmap.vmt"
+    out, ref = tmp_path / "r.exr", tmp_path / "ref.exr"
+    proc = _cli(["render", str(vmt), "--resolution", "32", "--out", str(out)], 120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    proc = _cli(["reference", str(vmt), "--scene", str(out.with_suffix(".json")), "--gbuffer", str(out),
+                 "--out", str(ref), "--json"], 120)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    summary = json.loads(proc.stdout[proc.stdout.index("{"):])
+    assert summary["pixels"] > 200 and summary["terms"]["envmap"]["max"][2] > 0.1  # the envmap term is on
+    metrics = compare_files(out, out.with_suffix(".json"), ref)
+    assert metrics.pixels > 200 and metrics.passes(), metrics.summary()
+
+
+def _eevee_compare(vmt: Path, out: Path) -> dict:
+    proc = _cli(["compare", str(vmt), "--engine", "eevee", "--resolution", "32", "--json", "--out", str(out)],
+                EEVEE_TIMEOUT)
+    assert "{" in proc.stdout, proc.stderr[-2000:]
+    payload = json.loads(proc.stdout[proc.stdout.index("{"):])
+    assert proc.returncode == 0, payload.get("metrics")
+    return payload
 
 
 @pytest.mark.render
-@pytest.mark.xfail(strict=True, reason=EEVEE_TEXTURES)
-def test_eevee_sample_material_matches_the_model(tmp_path):
-    vmt = SAMPLES / "exponent_texture_albedo_rim.vmt"
-    proc = _cli(["compare", str(vmt), "--engine", "eevee", "--resolution", "32", "--json",
-                 "--out", str(tmp_path / "e.exr")], EEVEE_TIMEOUT)
-    payload = json.loads(proc.stdout[proc.stdout.index("{"):])
-    assert proc.returncode == 0, payload.get("metrics")
+@pytest.mark.parametrize("name", ["exponent_texture_albedo_rim", "envmap"])
+def test_eevee_sample_material_matches_the_model(tmp_path, name):
+    """Checker base, normal map, exponent texture (and the envmap cube) in EEVEE: the material's
+    exact 4-tap bilinear makes the GPU's filtering irrelevant (nodes/sampling.py)."""
+    payload = _eevee_compare(SAMPLES / f"{name}.vmt", tmp_path / "e.exr")
     assert payload["metrics"]["max_all"] <= 2.0 and payload["metrics"]["pixels"] > 200
 
 
@@ -133,30 +158,30 @@ def test_render_folder_writes_a_contact_sheet_and_summary(tmp_path):
     assert len(payload["materials"]) == len(list(SAMPLES.rglob("*.vmt")))
     assert Path(payload["contact_sheet"]).stat().st_size > 500
     over = sorted(Path(e["material"]).stem for e in payload["materials"] if not e["passes"])
-    assert over == ["envmap"], over  # NO_ENVMAP; every other sample is within 2/255 in Cycles
-    assert proc.returncode == 1  # the command reports the material over the bound
+    assert over == [], over  # every sample, the envmap included, is within 2/255 in Cycles
+    assert [e["tile"] for e in payload["materials"][:2]] == [[0, 0], [0, 1]]  # row, column on the sheet
+    assert proc.returncode == 0
+    text = _cli(["render", str(SAMPLES / "derived"), "--resolution", "16", "--out", str(tmp_path / "d")], 120)
+    assert text.returncode == 0 and "tile 1 (row 0, col 0)" in text.stdout, text.stdout
 
 
 @pytest.mark.render
 @pytest.mark.slow
-@pytest.mark.xfail(reason=EEVEE_TEXTURES)
 @pytest.mark.parametrize("vmt", sorted(str(p.relative_to(SAMPLES)) for p in SAMPLES.rglob("*.vmt")))
 def test_eevee_every_sample_matches_the_model(tmp_path, vmt):
-    proc = _cli(["compare", str(SAMPLES / vmt), "--engine", "eevee", "--resolution", "32", "--json",
-                 "--out", str(tmp_path / "e.exr")], EEVEE_TIMEOUT)
-    payload = json.loads(proc.stdout[proc.stdout.index("{"):])
-    assert proc.returncode == 0 and payload["metrics"]["max_all"] <= 2.0, payload.get("metrics")
+    payload = _eevee_compare(SAMPLES / vmt, tmp_path / "e.exr")
+    assert payload["metrics"]["max_all"] <= 2.0, payload.get("metrics")
 
 
 _EEVEE_SCRIPT = """
 import json, sys
 sys.path.insert(0, {tests!r})
 from harness.test_render import textured_material
-from source_phong_addon.harness.compare import compare_layers
+from source_phong_addon.harness.compare import compare_render
 from source_phong_addon.harness.render import render_material
 m, tex = textured_material()
 r = render_material(m, tex, engine="eevee", resolution=32, out={out!r})
-metrics, _ = compare_layers(m, tex, r.layers, r.scene)
+metrics = compare_render(m, tex, r.exr, r.json)
 print("METRICS" + json.dumps(metrics.as_dict()))
 """
 
