@@ -60,11 +60,15 @@ def _principled(tex):
     return make
 
 
-def _source(m, tex, uber=False):
+def _source(m, tex, uber=False, exact=True):
     def make(canon):
-        from source_phong_addon.blender.nodes import build_material
+        from source_phong_addon.blender.nodes import build_material, sampling
 
-        return build_material(m, tex, lights=canon.lights, ambient=canon.ambient, uber=uber)
+        sampling.EXACT = exact
+        try:
+            return build_material(m, tex, lights=canon.lights, ambient=canon.ambient, uber=uber)
+        finally:
+            sampling.EXACT = True
     return make
 
 
@@ -82,23 +86,51 @@ def _time_render(engine, resolution, samples):
     return time.perf_counter() - t
 
 
+def cycles_per_sample(factory, resolution, low=4, high=36, repeats=3):
+    """Seconds per sample: (t(high) - t(low)) / (high - low), so scene sync and output cancel."""
+    _scene(factory)
+    _time_render("cycles", resolution, 1)  # warm-up (scene sync, kernels)
+    t_low = min(_time_render("cycles", resolution, low) for _ in range(repeats))
+    t_high = min(_time_render("cycles", resolution, high) for _ in range(repeats))
+    return max(t_high - t_low, 1e-9) / (high - low)
+
+
 def cycles_ratio(m, tex, resolution, samples):
-    out = {}
-    for label, factory in (("principled", _principled(tex)), ("source", _source(m, tex))):
-        _scene(factory)
-        _time_render("cycles", resolution, 1)  # warm-up (scene sync, kernels)
-        out[label] = min(_time_render("cycles", resolution, samples) for _ in range(2)) / samples
-    return out
+    factories = {"principled": _principled(tex), "source": _source(m, tex),
+                 "source, engine filtering": _source(m, tex, exact=False)}
+    return {label: cycles_per_sample(f, resolution, high=max(samples, 8)) for label, f in factories.items()}
 
 
-def eevee_compile(m, tex, resolution):
+EEVEE_ONE = """
+import sys, time
+sys.path.insert(0, {repo!r}); sys.path.insert(0, {tests!r})
+import bench_nodes as b
+from harness.test_render import textured_material
+m, tex = textured_material()
+f = {{"principled": b._principled(tex), "source": b._source(m, tex), "uber": b._source(m, tex, uber=True)}}[{label!r}]
+b._scene(f)
+first = b._time_render("eevee", {res}, 1)
+again = min(b._time_render("eevee", {res}, 1) for _ in range(2))
+print("EEVEE", first, again)
+"""
+
+
+def eevee_compile(resolution, timeout=300):
+    """Shader compile time per material, each in a fresh process (no shader cache carried over):
+    the first render minus the best of two re-renders."""
+    import subprocess
+
     out = {}
-    for label, factory in (("principled", _principled(tex)), ("source", _source(m, tex)),
-                           ("uber", _source(m, tex, uber=True))):
-        _scene(factory)
-        first = _time_render("eevee", resolution, 1)
-        again = _time_render("eevee", resolution, 1)
-        out[label] = max(first - again, 0.0)
+    for label in ("principled", "source", "uber"):
+        code = EEVEE_ONE.format(repo=str(REPO / "benchmarks"), tests=str(REPO / "tests"), label=label,
+                                res=resolution)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout,
+                              cwd=REPO, env={**__import__("os").environ, "PYTHONPATH": str(REPO)})
+        line = [ln for ln in proc.stdout.splitlines() if ln.startswith("EEVEE ")]
+        if not line:
+            raise RuntimeError(f"EEVEE {label}: {proc.stderr[-1500:]}")
+        first, again = (float(v) for v in line[0].split()[1:])
+        out[label] = (max(first - again, 0.0), first, again)
     return out
 
 
@@ -143,8 +175,10 @@ def main() -> None:
     m, tex = textured_material()
     print(f"bpy {bpy.app.version_string}; scene sphere {args.resolution}px, 3 lights")
     cyc = cycles_ratio(m, tex, args.resolution, args.samples)
-    print(f"Cycles time/sample: source {cyc['source'] * 1e3:.2f} ms, principled {cyc['principled'] * 1e3:.2f} ms,"
-          f" ratio {cyc['source'] / cyc['principled']:.3f} (target <= 0.5)")
+    p = cyc["principled"]
+    print(f"Cycles time/sample ({args.resolution}px): principled {p * 1e3:.3f} ms; source {cyc['source'] * 1e3:.3f} ms,"
+          f" ratio {cyc['source'] / p:.3f} (target <= 0.5); with the engines' own Linear filtering"
+          f" {cyc['source, engine filtering'] * 1e3:.3f} ms, ratio {cyc['source, engine filtering'] / p:.3f}")
     kinds = ("point", "sun", "spot")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     special = build_group(specialise(m, kinds), bpy)
@@ -152,10 +186,12 @@ def main() -> None:
     print(f"nodes: specialised {len(special.nodes)}, uber {len(uber.nodes)}"
           f" (ratio {len(special.nodes) / len(uber.nodes):.2f})")
     if not args.no_eevee:
-        ee = eevee_compile(m, tex, 32)
-        print(f"EEVEE compile: source {ee['source']:.2f} s, principled {ee['principled']:.2f} s,"
-              f" ratio {ee['source'] / max(ee['principled'], 1e-9):.2f} (target <= 1.0);"
-              f" uber {ee['uber']:.2f} s (specialised/uber {ee['source'] / max(ee['uber'], 1e-9):.2f})")
+        ee = eevee_compile(32)
+        src, pri, ub = ee["source"][0], ee["principled"][0], ee["uber"][0]
+        print(f"EEVEE compile (own process each; first render - re-render, 32px): source {src:.2f} s,"
+              f" principled {pri:.2f} s, ratio {src / max(pri, 1e-9):.2f} (target <= 1.0); uber {ub:.2f} s"
+              f" (specialised/uber {src / max(ub, 1e-9):.2f}); first renders"
+              f" {', '.join(f'{k} {v[1]:.2f} s' for k, v in ee.items())}")
     n, times = build_times()
     if times:
         print(f"material build (textures cached), {n} corpus Phong materials: median"

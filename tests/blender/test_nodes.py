@@ -228,3 +228,49 @@ def test_no_deprecated_node_types_anywhere(empty_scene):
     used = set().union(*(_idnames(t) for t in trees))
     assert not used & DEPRECATED, used & DEPRECATED
     assert "ShaderNodeMixShader" in _idnames(mat.node_tree)  # alpha through Transparent
+
+
+def test_textures_are_filtered_exactly_from_closest_taps(empty_scene):
+    """No engine filtering anywhere (EEVEE's differs from the model): 4 Closest taps per texture."""
+    import bpy
+
+    m = _material(roles=("base", "bump", "lightwarp"))
+    mat = _build(m)
+    trees = [mat.node_tree, *bpy.data.node_groups]
+    images = [n for t in trees for n in t.nodes if n.bl_idname == "ShaderNodeTexImage"]
+    assert images and all(n.interpolation == "Closest" for n in images)
+    assert sum(n.image.name == "t/base" for n in images) == 4
+
+
+def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
+    m = _material(roles=("base", "bump"))
+    tex = _textures(m)
+    tex["bump"] = Texture("t/bump", "bump", "raw", np.full((1, 1, 1, 4), 0.5, np.float32), source_file="t/bump")
+    from source_phong_addon.blender.nodes import build_material
+
+    mat = build_material(m, tex, light_kinds=("point",))
+    names = {n.image.name for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage"}
+    assert names == {"t/base"}
+
+
+def test_envmap_cube_atlas_and_scale(empty_scene):
+    from source_phong_addon.core.resolve import read_material
+    from source_phong_addon.harness.materials import load
+
+    m, tex, _ = load(SAMPLE_DIR / "envmap.vmt")
+    assert read_material(SAMPLE_DIR / "envmap.vmt").envmap.scale == m.envmap.scale
+    mat = _build_with(m, tex)
+    node = mat.node_tree.nodes["Source Phong"]
+    assert node.inputs["Envmap Scale"].default_value == pytest.approx(m.envmap.scale)
+    atlas = [n.image for n in node.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage"]
+    faces = tex["envmap"].cube_faces[0]
+    assert len(atlas) == 4 and tuple(atlas[0].size) == (faces.shape[2], 6 * faces.shape[1])
+    px = np.empty(atlas[0].size[0] * atlas[0].size[1] * 4, np.float32)
+    atlas[0].pixels.foreach_get(px)
+    assert np.array_equal(px.reshape(6, faces.shape[1], faces.shape[2], 4), faces)  # raw (HDR): no decode
+
+
+def _build_with(m, tex):
+    from source_phong_addon.blender.nodes import build_material
+
+    return build_material(m, tex, light_kinds=KINDS)

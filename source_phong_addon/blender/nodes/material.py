@@ -76,6 +76,8 @@ def build_material(
     mat = bpy.data.materials.new(name or _material_name(material))
     if mat.node_tree is None or bpy.app.version < (5, 0, 0):
         mat.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
+    if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
+        mat.cycles.emission_sampling = "NONE"  # the emission is the shaded surface, not a light source
     tree = mat.node_tree
     tree.nodes.clear()
     g = Graph(tree)
@@ -249,13 +251,17 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
         return g.node("ShaderNodeNewGeometry").outputs["Normal"]
     # Source normal maps are DirectX-style (green = -V in Blender's UV space): flip green for
     # Blender's OpenGL-style tangent frame (spec §8 Q6).
+    nmap = g.node("ShaderNodeNormalMap", space="TANGENT")
+    if is_const(bump_rgb):  # a 1x1 normal map (folded by sampling.bilinear)
+        r, gg, b = bump_rgb[:3]
+        g.feed(nmap.inputs["Color"], (r, 1.0 - gg, b))
+        return nmap.outputs["Normal"]
     sep = g.node("ShaderNodeSeparateColor")
     g.links.new(bump_rgb, sep.inputs[0])
     comb = g.node("ShaderNodeCombineColor")
     g.links.new(sep.outputs[0], comb.inputs[0])
     g.feed(comb.inputs[1], g.sub(1.0, sep.outputs[1]))
     g.links.new(sep.outputs[2], comb.inputs[2])
-    nmap = g.node("ShaderNodeNormalMap", space="TANGENT")
     g.links.new(comb.outputs[0], nmap.inputs["Color"])
     return nmap.outputs["Normal"]
 
