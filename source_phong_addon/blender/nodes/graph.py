@@ -88,11 +88,12 @@ class Graph:
         self.feed(n.inputs[1], b)
         return n.outputs[0]
 
-    def madd(self, a: Value, b: Value, c: Value) -> Value:
-        """a * b + c in one Math node (MULTIPLY_ADD)."""
+    def madd(self, a: Value, b: Value, c: Value, clamp: bool = False) -> Value:
+        """a * b + c in one Math node (MULTIPLY_ADD); ``clamp`` saturates the result."""
         if is_const(a) and is_const(b) and is_const(c):
-            return float(a) * float(b) + float(c)
-        n = self.node("ShaderNodeMath", operation="MULTIPLY_ADD")
+            r = float(a) * float(b) + float(c)
+            return min(max(r, 0.0), 1.0) if clamp else r
+        n = self.node("ShaderNodeMath", operation="MULTIPLY_ADD", use_clamp=clamp)
         for i, v in enumerate((a, b, c)):
             self.feed(n.inputs[i], v)
         return n.outputs[0]
@@ -125,13 +126,19 @@ class Graph:
         return self.math("MULTIPLY", a, 1.0, clamp=True)
 
     def lerp(self, a: Value, b: Value, t: Value) -> Value:
-        """a + (b - a) t, scalar."""
+        """(1 - t) a + t b, scalar: one Mix node (Cycles' SVM cost grows with the node count)."""
         if is_const(t):
             if t == 0.0:
                 return a
             if t == 1.0:
                 return b
-        return self.add(a, self.mul(self.sub(b, a), t))
+        if is_const(a) and is_const(b) and is_const(t):
+            return float(a) + (float(b) - float(a)) * float(t)
+        n = self.node("ShaderNodeMix", data_type="FLOAT", clamp_factor=False)
+        self.feed(n.inputs[0], t)
+        self.feed(n.inputs[2], a)
+        self.feed(n.inputs[3], b)
+        return n.outputs[0]
 
     # --- vector math ------------------------------------------------------------------------
     def vmath(self, op: str, a: Value, b: Value = (0.0, 0.0, 0.0), scale: Value = 1.0) -> Value:
@@ -183,7 +190,13 @@ class Graph:
                 return a
             if t == 1.0:
                 return b
-        return self.vadd(a, self.vmul(self.vmath("SUBTRACT", b, a), t))
+        if is_const(a) and is_const(b) and is_const(t):
+            return tuple(x + (y - x) * float(t) for x, y in zip(_vec(a), _vec(b), strict=True))
+        n = self.node("ShaderNodeMix", data_type="VECTOR", clamp_factor=False)  # one node, not three
+        self.feed(n.inputs[0], t)
+        self.feed(n.inputs[4], _vec(a))
+        self.feed(n.inputs[5], _vec(b))
+        return n.outputs[1]
 
     def separate(self, v: Value) -> tuple[Value, Value, Value]:
         if is_const(v):

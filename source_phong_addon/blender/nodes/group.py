@@ -183,7 +183,7 @@ class _ShaderBody:
         for i, kind in enumerate(spec.lights):
             Cl, L = self.light(i, kind, P)
             NL_raw = g.dot(N, L)
-            h = g.saturate(g.add(g.mul(NL_raw, 0.5), 0.5))
+            h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.7 half-Lambert, saturated
             if spec.lightwarp:
                 warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
                 w = g.vscale(warp, 2.0)
@@ -266,7 +266,7 @@ class _ShaderBody:
         d = g.vmath("LENGTH", to_light)
         L = g.vmath("NORMALIZE", to_light)
         a0, a1, a2 = g.separate(self.input(f"Light {i} Attenuation"))
-        att = g.math("DIVIDE", 1.0, g.add(g.add(a0, g.mul(a1, d)), g.mul(a2, g.mul(d, d))))
+        att = g.math("DIVIDE", 1.0, g.madd(g.madd(a2, d, a1), d, a0))  # 1 / (a0 + a1 d + a2 d²), Horner
         if kind == "spot":
             cos_outer, inv_range, falloff = g.separate(self.input(f"Light {i} Cone"))
             cos_angle = g.dot(self.input(f"Light {i} Direction"), g.vscale(L, -1.0))
