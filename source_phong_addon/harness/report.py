@@ -13,6 +13,9 @@ Everything here runs inside one Blender (bpy) process; renders reuse one scene p
 
 from __future__ import annotations
 
+import json
+import math
+import platform
 import statistics
 import tempfile
 import time
@@ -29,7 +32,7 @@ from ..core.model import GBuffer, evaluate
 from ..core.params import Exponent, SourceMaterial
 from ..core.scene import ChannelSpec, gbuffer_from_channels, read_exr
 from ..core.texture import Texture
-from .compare import interior
+from .compare import interior, metrics, to_8bit
 
 SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150] (issue 6 tests)
 QUICK_KS = (1.0, 4.0, 16.0, 64.0, 150.0)
@@ -261,3 +264,250 @@ def summarise_sweep(rows: Iterable[dict[str, Any]]) -> dict[str, dict[str, float
         groups.setdefault(f"{r['engine']}/{r['config']}", []).append(r["rel_rmse"])
     return {key: {"median": float(statistics.median(v)), "worst": float(max(v)), "n": len(v)}
             for key, v in groups.items()}
+
+
+# --- full images: error against render time --------------------------------------------------------
+
+
+def build_mode(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str) -> Any:
+    """The material in ``mode``: "source" (Source-exact group) or "blender" (Blender-lit)."""
+    if mode == "source":
+        from ..blender.nodes import build_material
+
+        return build_material(material, textures, lights=stage.canon.lights, ambient=stage.canon.ambient,
+                              gbuffer=True)
+    from ..blender.nodes.blender_lit import build_blender_lit
+
+    return build_blender_lit(material, textures, engine=stage.engine, gbuffer=True)
+
+
+def image_errors(shot: Shot, material: SourceMaterial, textures: Mapping[str, Texture]) -> dict[str, Any]:
+    """8-bit sRGB max / RMSE / p99 (non-silhouette) and the specular-only relative error
+    (the render's excess over the model's non-specular terms, against the model's specular)."""
+    terms = model_terms(material, textures, shot)
+    alpha = terms["alpha"][..., None]
+    expected = np.clip(terms["rgb"], 0.0, 1.0) * alpha
+    mask = interior(shot.coverage)
+    m = metrics(shot.beauty[..., :3], expected, mask)
+    out: dict[str, Any] = {"max": m.max_all, "rmse": float(max(m.rmse)), "p99": float(max(m.p99)),
+                           "pixels": m.pixels}
+    spec = terms["specular"] * alpha
+    if float(spec[mask].max(initial=0.0)) > 0.0:
+        rest = (terms["rgb"] - terms["specular"]) * alpha
+        out["specular_rel_rmse"] = specular_error(shot.beauty[..., :3] - rest, spec, mask)["rel_rmse"]
+    out.update(finite_report(shot))
+    out["_images"] = (shot.beauty[..., :3], expected, mask)
+    return out
+
+
+def time_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str,
+               samples: Sequence[int]) -> list[dict[str, Any]]:
+    mat = build_mode(stage, material, textures, mode)
+    stage.assign(mat)
+    rows = []
+    for n in samples:
+        shot = stage.render(n)
+        err = image_errors(shot, material, textures)
+        rows.append({"material": material.path, "scene": stage.scene_name, "engine": stage.engine, "mode": mode,
+                     "samples": n, "seconds": shot.seconds, **err})
+    return rows
+
+
+# --- extreme cases -----------------------------------------------------------------------------------
+
+EXTREMES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("k=0.01", {"exponent": Exponent("constant", 0.01)}),
+    ("k=0.5", {"exponent": Exponent("constant", 0.5)}),
+    ("k=1", {"exponent": Exponent("constant", 1.0)}),
+    ("k=150", {"exponent": Exponent("constant", 150.0)}),
+    ("k=1000", {"exponent": Exponent("constant", 1000.0)}),
+    ("k=1e4", {"exponent": Exponent("constant", 1e4)}),
+    ("k=0 (fastpath)", {"exponent": Exponent("fastpath", 0.0), "fastpath": True}),
+    ("boost=0", {"boost": 0.0}),
+    ("boost=-1", {"boost": -1.0}),
+    ("boost=1000", {"boost": 1000.0}),
+    ("ranges=[0 0 0]", {"fresnel_ranges": (0.0, 0.0, 0.0)}),
+    ("ranges=[1 1 1]", {"fresnel_ranges": (1.0, 1.0, 1.0)}),
+    ("ranges=[1 3 8]", {"fresnel_ranges": (1.0, 3.0, 8.0)}),
+    ("ranges=[-5 0 100]", {"fresnel_ranges": (-5.0, 0.0, 100.0)}),
+)
+BRIGHT = (1e3, 1e5, 1e7)  # light energy factors for the half-float probe
+
+
+def extreme_suite(stage: Stage, base: SourceMaterial, modes: Sequence[str] = ("source", "blender"),
+                  cases: Sequence[tuple[str, dict[str, Any]]] = EXTREMES) -> list[dict[str, Any]]:
+    rows = []
+    for label, change in cases:
+        m = replace(base, **change)
+        for mode in modes:
+            stage.assign(build_mode(stage, m, {}, mode))
+            shot = stage.render(1)
+            err = image_errors(shot, m, {})
+            err.pop("_images")
+            rows.append({"case": label, "engine": stage.engine, "mode": mode, **err})
+    for factor in BRIGHT:
+        stage.set_light_energy(factor)
+        for mode in modes:
+            stage.assign(build_mode(stage, base, {}, mode))
+            shot = stage.render(1)
+            rows.append({"case": f"light x{factor:g}", "engine": stage.engine, "mode": mode, **finite_report(shot),
+                         "beauty_max": float(np.nanmax(np.where(np.isfinite(shot.beauty), shot.beauty, 0.0)))})
+    stage.set_light_energy(1.0)
+    return rows
+
+
+# --- figures -----------------------------------------------------------------------------------------
+
+
+def heat(diff: np.ndarray, scale: float = 8.0) -> np.ndarray:
+    """|difference| in 8-bit levels -> RGB heat map (black 0, red at scale/2, yellow-white at scale)."""
+    t = np.clip(diff / scale, 0.0, 1.0)
+    return np.stack([np.clip(2 * t, 0, 1), np.clip(2 * t - 0.5, 0, 1), np.clip(2 * t - 1, 0, 1)], axis=-1)
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    from ..core.oiio import openimageio
+
+    oiio = openimageio()
+    px = np.ascontiguousarray(np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    h, w, c = px.shape
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), oiio.ImageSpec(w, h, c, "uint8"))
+    out.write_image(px)
+    out.close()
+
+
+def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], path: Path) -> None:
+    """render | model | difference heat map (8-bit sRGB levels, 8 levels = white)."""
+    rendered, expected, mask = images
+    a, b = to_8bit(rendered), to_8bit(expected)
+    diff = np.abs(a - b).max(axis=-1) * mask
+    strip = np.concatenate([a / 255.0, b / 255.0, heat(diff)], axis=1)
+    write_png(path, strip)
+
+
+def loglog_plot(series: Mapping[str, Sequence[tuple[float, float]]], path: Path, size: int = 320) -> None:
+    """A log-log scatter/line plot (x = seconds, y = RMSE) drawn with numpy; one colour per series."""
+    palette = [(0.9, 0.2, 0.2), (0.2, 0.6, 0.9), (0.2, 0.8, 0.3), (0.9, 0.7, 0.1), (0.7, 0.3, 0.9), (0.5, 0.5, 0.5)]
+    img = np.ones((size, size, 3))
+    pts = [(x, y) for s in series.values() for x, y in s if x > 0 and y > 0]
+    if not pts:
+        write_png(path, img)
+        return
+    xs, ys = np.log10([p[0] for p in pts]), np.log10([p[1] for p in pts])
+    x0, x1 = xs.min() - 0.1, xs.max() + 0.1
+    y0, y1 = ys.min() - 0.1, ys.max() + 0.1
+    pad = 20
+    img[pad:size - pad, pad] = 0.0
+    img[size - pad, pad:size - pad] = 0.0
+    for i, (_, s) in enumerate(series.items()):
+        col = palette[i % len(palette)]
+        prev = None
+        for x, y in s:
+            if x <= 0 or y <= 0:
+                continue
+            px = int(pad + (math.log10(x) - x0) / (x1 - x0) * (size - 2 * pad))
+            py = int(size - pad - (math.log10(y) - y0) / (y1 - y0) * (size - 2 * pad))
+            img[max(py - 2, 0):py + 3, max(px - 2, 0):px + 3] = col
+            if prev is not None:
+                for t in np.linspace(0, 1, 50):
+                    qx, qy = int(prev[0] + t * (px - prev[0])), int(prev[1] + t * (py - prev[1]))
+                    img[qy, qx] = col
+            prev = (px, py)
+    write_png(path, img)
+
+
+# --- the report --------------------------------------------------------------------------------------
+
+
+def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Texture]]], *, quick: bool = True,
+               resolution: int = 48, engines: Sequence[str] = ("cycles", "eevee")) -> dict[str, Any]:
+    """Render everything, write out/report.md, out/summary.json and figures; return the summary."""
+    import bpy
+
+    out.mkdir(parents=True, exist_ok=True)
+    figs = out / "figures"
+    figs.mkdir(exist_ok=True)
+    ks = QUICK_KS if quick else SPECULAR_KS
+    sample_counts = (1, 4, 16) if quick else (1, 2, 4, 8, 16, 32, 64)
+    lobe = SourceMaterial(path="lobe (F = 1, mask 1)", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
+                          exponent=Exponent("constant", 16.0), fresnel_ranges=(1.0, 1.0, 1.0))
+    summary: dict[str, Any] = {"format": "source-phong-report/1", "quick": quick, "resolution": resolution,
+                               "blender": bpy.app.version_string, "platform": platform.platform(),
+                               "bounds": SPECULAR_BOUNDS, "specular": [], "images": [], "extremes": []}
+    for engine in engines:
+        configs = ("bsdf", "sourceio", "plumber") + (("osl", "multi_ggx") if engine == "cycles" else ())
+        stage = Stage("sphere", engine, resolution, n_lights=1, osl=engine == "cycles")
+        stage.set_world((0.0, 0.0, 0.0))
+        summary["specular"] += specular_sweep(stage, lobe, {}, ks, configs)
+        summary["extremes"] += extreme_suite(stage, lobe, cases=EXTREMES if not quick else EXTREMES[:: 2])
+        stage = Stage("sphere", engine, resolution, n_lights=3)
+        stage.set_world(tuple(sum(c[i] for c in stage.canon.ambient.colors) / 6.0 for i in range(3)))
+        for material, textures in materials:
+            for mode in ("source", "blender"):
+                try:
+                    rows = time_sweep(stage, material, textures, mode, sample_counts)
+                except Exception as exc:  # noqa: BLE001 - one bad material is listed, the report goes on
+                    summary["images"].append({"material": material.path, "engine": engine, "mode": mode,
+                                              "error": f"{type(exc).__name__}: {exc}"})
+                    continue
+                name = f"{_slug(material.path)}_{engine}_{mode}.png"
+                triptych(rows[0].pop("_images"), figs / name)
+                for r in rows[1:]:
+                    r.pop("_images")
+                rows[0]["figure"] = f"figures/{name}"
+                summary["images"] += rows
+    summary["specular_summary"] = summarise_sweep(summary["specular"])
+    series: dict[str, list[tuple[float, float]]] = {}
+    for r in summary["images"]:
+        if "rmse" in r:
+            series.setdefault(f"{r['engine']}/{r['mode']}", []).append((r["seconds"], max(r["rmse"], 1e-3)))
+    for key in series:
+        series[key] = _mean_by_time(series[key])
+    loglog_plot(series, figs / "error_vs_time.png")
+    summary["plot"] = {"file": "figures/error_vs_time.png", "series": list(series)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    (out / "report.md").write_text(markdown(summary))
+    return summary
+
+
+def _mean_by_time(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    return sorted(points)
+
+
+def _slug(path: str) -> str:
+    stem = path.replace("\\", "/").rsplit("/", 1)[-1]
+    return "".join(c if c.isalnum() else "_" for c in stem)[:60]
+
+
+def markdown(s: Mapping[str, Any]) -> str:
+    lines = [f"# Source Phong accuracy report (Blender {s['blender']}, {s['resolution']} px,"
+             f" {'quick' if s['quick'] else 'full'})", "",
+             "## Specular lobe under one point light (RMSE / engine specular peak)", "",
+             "| engine/config | median | worst | n |", "|---|---|---|---|"]
+    for key, v in s["specular_summary"].items():
+        lines.append(f"| {key} | {100 * v['median']:.2f}% | {100 * v['worst']:.2f}% | {v['n']} |")
+    lines += ["", "Per exponent:", "", "| engine | config | k | rel RMSE | best-scale rel RMSE | energy ratio | s |",
+              "|---|---|---|---|---|---|---|"]
+    for r in s["specular"]:
+        lines.append(f"| {r['engine']} | {r['config']} | {r['k']:g} | {100 * r['rel_rmse']:.2f}% |"
+                     f" {100 * r['rel_rmse_best_scale']:.2f}% | {r['energy_ratio']:.3f} | {r['seconds']:.3f} |")
+    lines += ["", "## Full images: error (8-bit sRGB levels) against render time", "",
+              "![error vs time](figures/error_vs_time.png)", "",
+              "| material | engine | mode | samples | s | max | RMSE | p99 | specular rel RMSE | figure |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in s["images"]:
+        if "error" in r:
+            lines.append(f"| {r['material']} | {r['engine']} | {r['mode']} | FAILED: {r['error']} |||||||")
+            continue
+        fig = f"![]({r['figure']})" if "figure" in r else ""
+        sr = r.get("specular_rel_rmse")
+        lines.append(f"| {r['material']} | {r['engine']} | {r['mode']} | {r['samples']} | {r['seconds']:.3f} |"
+                     f" {r['max']:.2f} | {r['rmse']:.2f} | {r['p99']:.2f} | "
+                     f"{'' if sr is None else f'{100 * sr:.1f}%'} | {fig} |")
+    lines += ["", "## Extreme cases (NaN / Inf / |value| > 65504 in the beauty pass; error vs model)", "",
+              "| case | engine | mode | NaN | Inf | >half | max | RMSE |", "|---|---|---|---|---|---|---|---|"]
+    for r in s["extremes"]:
+        lines.append(f"| {r['case']} | {r['engine']} | {r['mode']} | {r['nan']} | {r['inf']} | {r['over_half']} |"
+                     f" {r.get('max', float('nan')):.2f} | {r.get('rmse', float('nan')):.2f} |")
+    return "\n".join(lines) + "\n"

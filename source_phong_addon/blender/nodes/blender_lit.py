@@ -307,8 +307,8 @@ def _lobe_parameters(g: Graph, k: Value, table: lobe_fit.LobeTable) -> tuple[Val
     """(roughness, scale, nv_power) of k: named Values for a constant k, else the table as a
     piecewise-linear function of log k in Map Range nodes (exactly lobe_fit.lobe_parameters)."""
     node = getattr(k, "node", None)
-    if node is not None and node.bl_idname == "ShaderNodeValue":
-        r, s, p = lobe_fit.lobe_parameters(k.default_value, table)
+    if isinstance(k, (int, float)) or (node is not None and node.bl_idname == "ShaderNodeValue"):
+        r, s, p = lobe_fit.lobe_parameters(float(k) if isinstance(k, (int, float)) else k.default_value, table)
         return _value(g, "sp_roughness", r), _value(g, "sp_scale", s), _value(g, "sp_nv_power", p)
     logk = g.math("LOGARITHM", g.math("MAXIMUM", k, 1e-6), math.e)
     xs = [math.log(v) for v in table.k]
