@@ -1,9 +1,12 @@
 """``source-phong render MATERIAL.vmt|FOLDER``: headless render on a canonical scene.
 
-One VMT: writes OUT.exr (Beauty, Position, Normal, UV, Coverage) and OUT.json (the scene, in
-engine units: docs in harness/render.py). A FOLDER: renders every .vmt under it into OUT/ (one
-EXR + JSON each), writes OUT/contact_sheet.png and prints one accuracy line per material
-against the model (max / RMSE / p99 in 8-bit sRGB levels on non-silhouette pixels).
+One VMT: writes OUT.exr (the G-buffer: beauty, position, shading normal, UV, coverage, under
+Blender's channel names) and OUT.json (the scene file of docs/formats.md, naming those channels),
+so ``source-phong reference MATERIAL.vmt --scene OUT.json --gbuffer OUT.exr --out REF.exr`` can
+evaluate the model on the same samples (harness/render.py). A FOLDER: renders every .vmt under it
+into OUT/ (EXR + JSON + the model's REF.exr each), writes OUT/contact_sheet.png (row-major tiles,
+no labels) and prints one line per material with its tile position and its error against the
+model (max / RMSE / p99 in 8-bit sRGB levels on non-silhouette pixels); exit 1 if any is over.
 """
 
 from __future__ import annotations

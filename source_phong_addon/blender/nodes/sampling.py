@@ -78,29 +78,89 @@ def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t:
         g.feed(node.inputs["Vector"], uv)
         return node.outputs["Color"], node.outputs["Alpha"]
     w, h = (int(v) for v in image.size)
-    p = _vnode(g, "MULTIPLY_ADD", uv, (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
+    taps = g.node("ShaderNodeGroup")
+    taps.node_tree = _taps_group(w, h, clamp_s, clamp_t)
+    g.feed(taps.inputs[0], uv)
+    mix = g.node("ShaderNodeGroup")
+    mix.node_tree = _mix_group()
+    extension = "EXTEND" if both else "REPEAT"  # wrap/clamp of the integer taps by the sampler
+    for i in range(4):
+        c, a = _tap(g, image, taps.outputs[i], extension)
+        g.links.new(c, mix.inputs[i])
+        if alpha:
+            g.links.new(a, mix.inputs[4 + i])
+    g.links.new(taps.outputs[4], mix.inputs[8])
+    g.links.new(taps.outputs[5], mix.inputs[9])
+    return mix.outputs[0], (mix.outputs[1] if alpha else 1.0)
+
+
+def _new_group(name: str, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> tuple[Any, Graph]:
+    import bpy
+
+    tree = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    for n, t in inputs:
+        tree.interface.new_socket(n, in_out="INPUT", socket_type=t)
+    for n, t in outputs:
+        tree.interface.new_socket(n, in_out="OUTPUT", socket_type=t)
+    return tree, Graph(tree)
+
+
+def _taps_group(w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
+    """Shared per (size, clamp): UV -> the 4 texel-centre coordinates and the weights fx, fy.
+    Groups keep each material small (build time); both engines inline them."""
+    import bpy
+
+    name = f"Source Phong taps {w}x{h}{' cs' if clamp_s else ''}{' ct' if clamp_t else ''}"
+    tree = bpy.data.node_groups.get(name)
+    if tree is not None:
+        return tree
+    vec, flt = "NodeSocketVector", "NodeSocketFloat"
+    tree, g = _new_group(name, [("UV", vec)], [("T00", vec), ("T10", vec), ("T01", vec), ("T11", vec),
+                                               ("Fx", flt), ("Fy", flt)])
+    inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
+    p = _vnode(g, "MULTIPLY_ADD", inp.outputs[0], (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
     p0 = _vnode(g, "FLOOR", p)
     fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
     scale = (1.0 / w, 1.0 / h, 0.0)
-    extension = "EXTEND" if both else "REPEAT"  # wrap/clamp of the integer taps by the sampler
-    mixed = (clamp_s or clamp_t) and not both
+    mixed = (clamp_s or clamp_t) and not (clamp_s and clamp_t)
     lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
     hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
-    taps = []
+    i = 0
     for dy in (0, 1):
         for dx in (0, 1):
             if mixed:  # one clamped axis: clamp that index here, let REPEAT wrap the other
                 idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", _vnode(g, "ADD", p0, (dx, dy, 0.0)), lo), hi)
-                vec = _vnode(g, "MULTIPLY_ADD", idx, scale, (0.5 / w, 0.5 / h, 0.0))
+                vec_out = _vnode(g, "MULTIPLY_ADD", idx, scale, (0.5 / w, 0.5 / h, 0.0))
             else:
-                vec = _vnode(g, "MULTIPLY_ADD", p0, scale, ((dx + 0.5) / w, (dy + 0.5) / h, 0.0))
-            taps.append(_tap(g, image, vec, extension))
-    (c00, a00), (c10, a10), (c01, a01), (c11, a11) = taps
-    rgb = _mix_vec(g, _mix_vec(g, c00, c10, fx), _mix_vec(g, c01, c11, fx), fy)
-    a: Value = 1.0
-    if alpha:
-        a = _mix_float(g, _mix_float(g, a00, a10, fx), _mix_float(g, a01, a11, fx), fy)
-    return rgb, a
+                vec_out = _vnode(g, "MULTIPLY_ADD", p0, scale, ((dx + 0.5) / w, (dy + 0.5) / h, 0.0))
+            g.links.new(vec_out, out.inputs[i])
+            i += 1
+    g.links.new(fx, out.inputs[4])
+    g.links.new(fy, out.inputs[5])
+    return tree
+
+
+MIX_GROUP = "Source Phong bilinear mix"
+
+
+def _mix_group() -> Any:
+    """Shared: 4 taps (colour, alpha) and fx, fy -> the bilinear (1 - fy)((1 - fx) c00 + fx c10) + ..."""
+    import bpy
+
+    tree = bpy.data.node_groups.get(MIX_GROUP)
+    if tree is not None:
+        return tree
+    col, flt = "NodeSocketColor", "NodeSocketFloat"
+    names = ("00", "10", "01", "11")
+    tree, g = _new_group(MIX_GROUP, [*((f"C{n}", col) for n in names), *((f"A{n}", flt) for n in names),
+                                     ("Fx", flt), ("Fy", flt)], [("Color", col), ("Alpha", flt)])
+    inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
+    c = [inp.outputs[i] for i in range(4)]
+    a = [inp.outputs[4 + i] for i in range(4)]
+    fx, fy = inp.outputs[8], inp.outputs[9]
+    g.links.new(_mix_vec(g, _mix_vec(g, c[0], c[1], fx), _mix_vec(g, c[2], c[3], fx), fy), out.inputs[0])
+    g.links.new(_mix_float(g, _mix_float(g, a[0], a[1], fx), _mix_float(g, a[2], a[3], fx), fy), out.inputs[1])
+    return tree
 
 
 def _ge(g: Graph, a: Value, b: Value) -> Value:
