@@ -72,13 +72,54 @@ class LobeTable:
 # --- the fitted tables (written by tools/fit_lobe.py; do not edit by hand) -----------------------
 # BEGIN FITTED TABLES
 TABLES: Mapping[str, LobeTable] = MappingProxyType({
-    "formula-ggx": LobeTable(
-        name="formula-ggx",
-        source="provisional: numpy GGX formula on the canonical sphere, 64 px (tools/fit_lobe.py --method formula)",
+    'formula-ggx': LobeTable(
+        name='formula-ggx',
+        source=('provisional: numpy GGX formula on the canonical sphere, 64 px (tools/fit_lobe.py --method '
+                'formula)'),
         k=(1.0, 2.0, 5.0, 10.0, 50.0, 150.0),
-        roughness=(0.707, 0.643, 0.547, 0.477, 0.331, 0.260),
-        scale=(1.093, 1.078, 1.065, 1.050, 1.033, 0.952),
+        roughness=(0.707, 0.643, 0.547, 0.477, 0.331, 0.26),
+        scale=(1.093, 1.078, 1.065, 1.05, 1.033, 0.952),
         nv_power=(-0.8, -0.9, -1.0, -1.0, -1.0, -0.85),
+        rel_rmse=(),
+    ),
+    'cycles-ggx': LobeTable(
+        name='cycles-ggx',
+        source=('tools/fit_lobe.py: cycles render, canonical sphere, point light, 96 px, 1 sample, 40 rough'
+                'ness values, Blender 5.0.1, 2026-12-13'),
+        k=(1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0, 100.0, 150.0, 250.0),
+        roughness=(0.6918, 0.6918, 0.6492, 0.6093, 0.5367, 0.5037, 0.4727, 0.4164, 0.3668, 0.3231, 0.2846, 0.2507,
+            0.2208),
+        scale=(1.0856, 1.0161, 1.0501, 1.0427, 1.0866, 1.0279, 0.9872, 0.9976, 0.9867, 0.9796, 0.9721, 1.0245,
+            1.0186),
+        nv_power=(-1.2, -0.9, -1.0, -1.0, -1.2, -1.1, -1.0, -1.1, -1.1, -1.1, -1.2, -1.2, -1.2),
+        rel_rmse=(0.0818, 0.0702, 0.0611, 0.0505, 0.04, 0.0299, 0.0245, 0.0181, 0.0135, 0.0103, 0.0079, 0.0066,
+            0.0053),
+    ),
+    'cycles-multi_ggx': LobeTable(
+        name='cycles-multi_ggx',
+        source=('tools/fit_lobe.py: cycles render, canonical sphere, point light, 96 px, 1 sample, 40 rough'
+                'ness values, Blender 5.0.1, 2026-12-13'),
+        k=(1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0, 100.0, 150.0, 250.0),
+        roughness=(0.6918, 0.6918, 0.6492, 0.6093, 0.5367, 0.5037, 0.4727, 0.4164, 0.3668, 0.3231, 0.2846, 0.2507,
+            0.2208),
+        scale=(0.8586, 0.7611, 0.8801, 0.9406, 1.0518, 0.9953, 0.9757, 0.9935, 0.9852, 0.9792, 0.972, 1.0244,
+            1.0185),
+        nv_power=(-1.2, -1.2, -1.2, -1.1, -1.2, -1.2, -1.0, -1.1, -1.1, -1.1, -1.2, -1.2, -1.2),
+        rel_rmse=(0.0862, 0.0726, 0.062, 0.0508, 0.04, 0.0299, 0.0245, 0.0181, 0.0135, 0.0103, 0.0079, 0.0066,
+            0.0053),
+    ),
+    'eevee-ggx': LobeTable(
+        name='eevee-ggx',
+        source=('tools/fit_lobe.py: eevee render, canonical sphere, point light, 96 px, 1 sample, 40 roughn'
+                'ess values, Blender 5.0.1, 2026-12-13'),
+        k=(1.0, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0, 100.0, 150.0, 250.0),
+        roughness=(0.7371, 0.6918, 0.6492, 0.6093, 0.5719, 0.5037, 0.4727, 0.4164, 0.3668, 0.3231, 0.2846, 0.2507,
+            0.2208),
+        scale=(0.9777, 0.973, 1.0259, 1.0207, 0.9544, 1.0207, 0.9683, 0.9909, 0.9872, 0.9794, 0.9981, 1.0776,
+            1.1001),
+        nv_power=(-1.0, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2, -1.2),
+        rel_rmse=(0.0592, 0.0511, 0.0477, 0.0409, 0.0334, 0.0269, 0.0227, 0.0175, 0.0133, 0.0102, 0.0079, 0.0064,
+            0.0052),
     ),
 })
 # END FITTED TABLES
