@@ -74,9 +74,10 @@ def test_material_structure(empty_scene):
 
 def test_texture_exponent_curve_matches_table(empty_scene):
     """The per-texel exponent path (Map Range chain) is lobe_fit.lobe_parameters in nodes."""
+    import bpy
+
     from source_phong_addon.blender.nodes.blender_lit import _lobe_parameters
     from source_phong_addon.blender.nodes.graph import Graph
-    import bpy
 
     table = lobe_fit.table_for("cycles")
     tree = bpy.data.node_groups.new("t", "ShaderNodeTree")
