@@ -74,5 +74,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     return EXIT_FAILED  # pragma: no cover - parser.exit raises
 
 
+def run() -> None:
+    """The ``source-phong`` console script."""
+    exit_process(main())
+
+
+def exit_process(code: int) -> None:
+    """Exit the process with ``code``. bpy 4.2 as a module segfaults in its exit teardown once a
+    Python class was registered, turning a good run into exit 139: leave before that teardown."""
+    bpy = sys.modules.get("bpy")
+    if bpy is not None and tuple(bpy.app.version) < (4, 3, 0):
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    exit_process(main())

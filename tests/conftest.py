@@ -106,3 +106,30 @@ def render_cycles():
 def render_eevee():
     """render_eevee(scene, size=32, samples=1) -> float32 (size, size, 4); keep them few and small."""
     return lambda scene, size=32, samples=1: _render(scene, eevee_engine_id(), size, samples)
+
+
+def bpy_crashes_at_exit() -> bool:
+    """bpy 4.2 as a Python module segfaults in its exit teardown once any Python class has been
+    registered (seen here with a one-operator script); 4.5 and 5.0 do not."""
+    import sys
+
+    bpy = sys.modules.get("bpy")
+    return bpy is not None and tuple(bpy.app.version) < (4, 3, 0)
+
+
+_EXIT_STATUS = [0]
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT_STATUS[0] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    if bpy_crashes_at_exit():
+        import os
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[0])  # the report is printed: leave before bpy's teardown crashes

@@ -65,7 +65,9 @@ INSTALL_SCRIPT = textwrap.dedent(
     bpy.ops.preferences.addon_disable(module=module)
     out["enabled_after_disable"] = module in bpy.context.preferences.addons
     out["left_types"] = sorted(set(dir(bpy.types)) - before)
-    print("RESULT" + json.dumps(out))
+    print("RESULT" + json.dumps(out), flush=True)
+    import os
+    os._exit(0)  # bpy 4.2 segfaults in its exit teardown after registering classes
     """
 )
 
