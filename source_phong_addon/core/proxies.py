@@ -152,6 +152,8 @@ def _trunc(x: float) -> float:
     return float(math.trunc(x))
 
 
+MIN_SINE_PERIOD = 1e-6
+
 _FUNCS = {
     "sin": math.sin, "cos": math.cos, "floor": math.floor, "trunc": _trunc, "fmod": math.fmod,
     "min": min, "max": max, "abs": abs, "pow": math.pow,
@@ -363,7 +365,9 @@ class _Run:
             period = self.float_input(p, "sineperiod", 1.0)
             mx, mn = self.float_input(p, "sinemax", 1.0), self.float_input(p, "sinemin", 0.0)
             off = self.float_input(p, "timeoffset", 0.0)
-            period = o.cond(o.cmp(period, 0.0, "!="), period, 1.0)
+            # A period of 0 means 1 in the engine; we also treat |period| < 1e-6 s (far below one
+            # frame, where 2πt/period overflows to inf and sin() to NaN) as 1, so values stay finite.
+            period = o.cond(o.cmp(o.fn("abs", period), MIN_SINE_PERIOD, ">="), period, 1.0)
             phase = o.div(o.mul(2.0 * math.pi, o.sub(t, off)), period) if not (
                 isinstance(period, float) and period == 0) else 0.0
             unit = o.add(o.mul(o.fn("sin", phase), 0.5), 0.5)
