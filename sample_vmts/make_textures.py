@@ -113,6 +113,7 @@ def phongwarp() -> np.ndarray:
     return np.concatenate([to8(rgb), np.full((32, 32, 1), 255, np.uint8)], -1)
 
 
+HDR_ENV_MAP_SCALE = 16.0  # integer HDR stores envmaps as radiance / 16 (spec §2.12)
 CUBE_FACES = ("right", "left", "back", "front", "up", "down")  # Source order (+X -X +Y -Y +Z -Z)
 
 
@@ -191,16 +192,24 @@ def write_vtf(path: Path, rgba: np.ndarray, alpha: bool, flags: int) -> None:
 
 
 def write_cubemap(path: Path, faces: list[np.ndarray]) -> None:
+    """An integer-HDR cubemap, as the engine builds them for HDR_TYPE_INTEGER: RGBA16161616 holding
+    linear radiance / 16, read raw and scaled back by ENV_MAP_SCALE = 16 (spec §2.12, §2.14)."""
     from sourcepp import vtfpp
 
+    def encode(face: np.ndarray) -> bytes:
+        srgb = face[..., :3].astype(np.float64) / 255.0
+        linear = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+        rgba = np.concatenate([linear / HDR_ENV_MAP_SCALE, np.ones(face.shape[:2] + (1,))], -1)
+        return np.round(rgba * 65535.0).astype("<u2").tobytes()
+
     h, w = faces[0].shape[:2]
-    fmt = vtfpp.ImageFormat.BGR888
-    vtf = vtfpp.VTF.create(faces[0].tobytes(), vtfpp.ImageFormat.RGBA8888, w, h, _options(fmt, 0, cube=True))
+    fmt = vtfpp.ImageFormat.RGBA16161616
+    vtf = vtfpp.VTF.create(encode(faces[0]), fmt, w, h, _options(fmt, 0, cube=True))
     filt = vtfpp.ImageConversion.ResizeFilter.DEFAULT
     # VTF 7.2 cubemaps have a 7th face, the sphere map (unused by the engine): the "up" face.
     for i in range(vtf.face_count):
         face = faces[i] if i < 6 else faces[4]
-        assert vtf.set_image(face.tobytes(), vtfpp.ImageFormat.RGBA8888, w, h, filt, 0, 0, i)
+        assert vtf.set_image(encode(face), fmt, w, h, filt, 0, 0, i)
     path.write_bytes(vtf.bake())
 
 

@@ -5,4 +5,4 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 source scripts/venv.sh 5.0
-"$PY" -m source_phong_addon render sample_vmts --out out/samples "$@"
+"$PY" -m source_phong_addon render sample_vmts --out out/samples --resolution 128 "$@"
