@@ -33,6 +33,7 @@ from ..core.params import Exponent, SourceMaterial
 from ..core.scene import ChannelSpec, gbuffer_from_channels, read_exr
 from ..core.texture import Texture
 from .compare import interior, metrics, to_8bit
+from .scenes import set_world
 
 SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150] (issue 6 tests)
 QUICK_KS = (1.0, 4.0, 16.0, 64.0, 150.0)
@@ -154,17 +155,6 @@ class Stage:
         cam = tuple(float(v) for v in self.canon.camera.matrix_world.translation)
         lights = [engine_light(o) for o in self.canon.lights]
         return Shot(np.asarray(beauty), gbuffer, lights, cam, self.canon.ambient, seconds)
-
-
-def set_world(scene: Any, rgb: Sequence[float]) -> None:
-    world = scene.world
-    world.color = tuple(float(c) for c in rgb[:3])
-    tree = world.node_tree
-    if tree is not None:
-        for node in tree.nodes:
-            if node.bl_idname == "ShaderNodeBackground":
-                node.inputs["Color"].default_value = (*world.color, 1.0)
-                node.inputs["Strength"].default_value = 1.0
 
 
 def model_terms(material: SourceMaterial, textures: Mapping[str, Texture], shot: Shot) -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ background is their mean, for Blender-lit mode.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,10 +89,23 @@ def build_scene(name: str, scene: Any | None = None, n_lights: int = 3) -> Canon
         lights.append(ob)
     world = scene.world or bpy.data.worlds.new("world")
     scene.world = world
-    mean = tuple(sum(c[i] for c in AMBIENT.colors) / 6.0 for i in range(3))
-    world.color = mean
+    set_world(scene, tuple(sum(c[i] for c in AMBIENT.colors) / 6.0 for i in range(3)))
     bpy.context.view_layer.update()
     return CanonicalScene(name, scene, obj, camera, lights, AMBIENT)
+
+
+def set_world(scene: Any, rgb: Sequence[float]) -> None:
+    """Uniform world radiance ``rgb`` (what Blender-lit sees instead of the ambient cube). From 5.0 a
+    world always has a node tree, whose Background colour (default 0.05 grey) overrides
+    ``world.color``: set both."""
+    world = scene.world
+    world.color = tuple(float(c) for c in rgb[:3])
+    tree = world.node_tree
+    if tree is not None:
+        for node in tree.nodes:
+            if node.bl_idname == "ShaderNodeBackground":
+                node.inputs["Color"].default_value = (*world.color, 1.0)
+                node.inputs["Strength"].default_value = 1.0
 
 
 def _look_at(obj: Any, target: tuple[float, float, float]) -> None:
