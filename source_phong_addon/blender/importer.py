@@ -54,18 +54,23 @@ def import_vmt(
     lights: Sequence[Any] | None = None,
     assign: bool = False,
     asset: bool = True,
+    mode: str | None = None,
 ) -> ImportResult:
     """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
 
     ``roots``/``profile`` default to the add-on preferences; ``lights`` default to the up to 4
     strongest lights of the scene; the ambient cube defaults to the world colour. ``asset``
-    marks the node group as an asset with a preview (from the model, no render).
+    marks the node group as an asset with a preview (from the model, no render). ``mode``:
+    "SOURCE" (Source-exact, default from the preferences) or "BLENDER" (Blender-lit).
     """
     context = context or bpy.context
     prefs = addon_preferences(context)
     if roots is None:
         roots = [p for p in (prefs.game_paths.split(";") if prefs else []) if p.strip()]
     profile = profile or (prefs.profile if prefs else "sdk2013-mp")
+    mode = (mode or (prefs.mode if prefs else "SOURCE")).upper()
+    if mode not in ("SOURCE", "BLENDER"):
+        raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
     scene = context.scene
     material, textures, warnings = load(path, roots=roots, game=game, profile=profile)
     if lights is None:
@@ -74,7 +79,13 @@ def import_vmt(
     name = Path(path).stem
 
     old = find_imported(path)
-    mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+    if mode == "SOURCE":
+        mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+    else:
+        from .nodes.blender_lit import build_blender_lit
+
+        engine = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
+        mat = build_blender_lit(material, textures, engine=engine, name=name)
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
     warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
     if old is not None:
@@ -83,7 +94,10 @@ def import_vmt(
         bpy.data.materials.remove(old)
         mat.name = old_name
     record(mat, path, material, warnings)
-    if asset:
+    mat["source_phong_mode"] = mode
+    if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
+        mat.source_phong.mode = mode
+    if asset and mode == "SOURCE":
         from .assets import mark_group_asset
 
         mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)

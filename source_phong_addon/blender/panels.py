@@ -7,6 +7,7 @@ import json
 import bpy
 
 from .lights import BLENDER_KINDS
+from .preferences import MODES
 
 MAX_SLOTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
 
@@ -17,6 +18,9 @@ def _is_light(self, obj) -> bool:
 
 class SourcePhongMaterialSettings(bpy.types.PropertyGroup):
     """Per-material choices that survive re-import."""
+
+    mode: bpy.props.EnumProperty(name="Mode", items=MODES, default="SOURCE",
+                                 description="Shading mode used when the material is (re)built")
 
     light_0: bpy.props.PointerProperty(name="Light 1", type=bpy.types.Object, poll=_is_light)
     light_1: bpy.props.PointerProperty(name="Light 2", type=bpy.types.Object, poll=_is_light)
@@ -52,18 +56,19 @@ class SOURCEPHONG_OT_reimport(bpy.types.Operator):
         from .importer import import_vmt, strongest_lights
 
         mat = context.material
-        settings = mat.source_phong
-        lights = settings.chosen_lights()
+        # import_vmt replaces (and removes) this material: copy what we need out of it first
+        mode, lights = mat.source_phong.mode, mat.source_phong.chosen_lights()
+        path, profile = mat["source_phong_vmt"], mat.get("source_phong_profile")
         if self.use_strongest or not lights:
             origin = context.object.matrix_world.translation if context.object else (0.0, 0.0, 0.0)
             lights = strongest_lights(context.scene, tuple(origin))
         try:
-            result = import_vmt(mat["source_phong_vmt"], context=context, lights=lights,
-                                profile=mat.get("source_phong_profile"))
+            result = import_vmt(path, context=context, lights=lights, profile=profile, mode=mode)
         except Exception as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         new = result.material.source_phong
+        new.mode = mode
         for i, obj in enumerate(lights[:MAX_SLOTS]):
             setattr(new, f"light_{i}", obj)
         self.report({"INFO"}, f"Rebuilt {result.material.name} with {len(lights[:MAX_SLOTS])} light(s)")
@@ -89,7 +94,11 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
             layout.operator("import_scene.source_phong_vmt", icon="IMPORT")
             return
         layout.label(text=bpy.path.basename(vmt), icon="MATERIAL")
-        layout.label(text=f"Profile: {mat.get('source_phong_profile', '')}  ·  mode: Source-exact")
+        layout.label(text=f"Profile: {mat.get('source_phong_profile', '')}")
+        row = layout.row()
+        row.prop(mat.source_phong, "mode", expand=True)
+        if mat.get("source_phong_mode", "SOURCE") != mat.source_phong.mode:
+            layout.label(text="Re-import to switch the mode", icon="INFO")
 
         box = layout.box()
         box.label(text="Lights feeding Source-exact (up to 4)", icon="LIGHT")

@@ -25,8 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser, *, folder: bool = True) -> No
     parser.add_argument("path", help="a .vmt file" + (" or a folder of them" if folder else ""))
     parser.add_argument("--scene", default="sphere", choices=SCENES, help="canonical scene (default sphere)")
     parser.add_argument("--engine", default="cycles", choices=("cycles", "eevee"))
-    parser.add_argument("--mode", default="source", choices=("source",),
-                        help="source: the node group evaluates the engine's lighting (Source-exact)")
+    parser.add_argument("--mode", default="source", choices=("source", "blender"),
+                        help="source: the node group evaluates the engine's lighting (Source-exact); "
+                        "blender: Blender BSDFs fitted to the engine's lobe (Blender-lit, approximate)")
     parser.add_argument("--samples", type=int, default=1, help="samples per pixel (1 = pixel centres)")
     parser.add_argument("--resolution", type=int, default=64, help="square image size in pixels")
     parser.add_argument("--out", default=None, help="OUT.exr (a folder for a folder input)")
@@ -52,7 +53,8 @@ def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) ->
 
     material, textures, warnings = load(vmt, roots=args.root, game=args.game, profile=args.profile)
     result = render_material(material, textures, scene_name=args.scene, engine=args.engine,
-                             samples=args.samples, resolution=args.resolution, out=out, uber=args.uber)
+                             samples=args.samples, resolution=args.resolution, out=out, uber=args.uber,
+                             mode=args.mode)
     entry = {"material": str(vmt), "exr": str(result.exr), "json": str(result.json),
              "node_group": result.node_group, "seconds": result.seconds, "warnings": warnings}
     if compare:
@@ -60,7 +62,8 @@ def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) ->
         metrics = compare_render(material, textures, result.exr, result.json, ref)
         entry["reference"] = str(ref)
         entry["metrics"] = metrics.as_dict()
-        entry["passes"] = metrics.passes()
+        # The 2/255 bound is Source-exact's promise; Blender-lit is measured, not bounded.
+        entry["passes"] = metrics.passes() if args.mode == "source" else True
     entry["_beauty"] = result.layers["beauty"]
     return entry
 
@@ -103,17 +106,20 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
         tiles.append(tile(entry.pop("_beauty")))
         entry["tile"] = [row, col]
         m = entry["metrics"]
-        verdict = "ok  " if entry["passes"] else "OVER"
+        verdict = ("ok  " if entry["passes"] else "OVER") if args.mode == "source" else "    "
         lines.append(f"{verdict} tile {len(tiles)} (row {row}, col {col})  {str(rel):44s}"
                      f" max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}  p99 {max(m['p99']):.3f}"
                      f"  ({m['pixels']} px)")
         entries.append(entry)
     sheet = str(contact_sheet(tiles, out / "contact_sheet.png", columns=columns)) if tiles else None
     ok = not failed and all(e["passes"] for e in entries)
-    payload = {"engine": args.engine, "scene": args.scene, "contact_sheet": sheet, "columns": columns,
-               "materials": entries, "failed": failed, "passes": ok}
+    payload = {"engine": args.engine, "mode": args.mode, "scene": args.scene, "contact_sheet": sheet,
+               "columns": columns, "materials": entries, "failed": failed, "passes": ok}
     summary = (f"{sum(e['passes'] for e in entries)}/{len(vmts)} materials within {BOUND_TEXT} "
                f"({args.engine}, {args.scene}, {args.resolution}px)")
+    if args.mode == "blender":
+        summary = (f"{len(entries)}/{len(vmts)} materials rendered Blender-lit ({args.engine}, {args.scene}, "
+                   f"{args.resolution}px): errors against the model measured, no bound (docs/blender_lit.md)")
     text = "\n".join(lines + [summary] + ([f"contact sheet: {sheet} ({columns} columns, row-major)"] if sheet else []))
     cli.emit(args, payload, text)
     return cli.EXIT_OK if ok else cli.EXIT_FAILED

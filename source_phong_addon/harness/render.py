@@ -99,8 +99,12 @@ def render_material(
     out: str | Path = "out.exr",
     uber: bool = False,
     n_lights: int = 3,
+    mode: str = "source",
 ) -> RenderResult:
-    """Render ``material`` on canonical scene ``scene_name`` and write ``out`` + ``out``.json."""
+    """Render ``material`` on canonical scene ``scene_name`` and write ``out`` + ``out``.json.
+
+    ``mode``: "source" (the group evaluates the engine's lighting) or "blender" (Blender-lit: the
+    fitted BSDF lobe lit by the scene's Blender lights and world; approximate by design)."""
     import bpy
 
     from ..blender.nodes import GBUFFER_AOVS, build_material
@@ -112,7 +116,14 @@ def render_material(
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     canon = build_scene(scene_name, scene, n_lights=n_lights)
-    mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, gbuffer=True, uber=uber)
+    if mode == "source":
+        mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, gbuffer=True, uber=uber)
+    elif mode == "blender":
+        from ..blender.nodes.blender_lit import build_blender_lit
+
+        mat = build_blender_lit(material, textures, engine=engine, gbuffer=True)
+    else:
+        raise ValueError(f"mode {mode!r}: expected source or blender")
     canon.obj.data.materials.append(mat)
     layer = bpy.context.view_layer
     for name in GBUFFER_AOVS:

@@ -214,3 +214,27 @@ def test_node_groups_are_assets_with_a_model_preview(addon, empty_scene):
     px = px.reshape(64, 64, 4)
     assert px[32, 32, 3] == 1.0 and px[0, 0, 3] == 0.0  # a sphere on a transparent background
     assert px[32, 32, :3].max() > 0.05  # lit, not black
+
+
+def test_mode_switch_rebuilds_as_blender_lit_and_back(addon, empty_scene):
+    bpy = addon
+    mesh = bpy.data.meshes.new("m")
+    obj = bpy.data.objects.new("o", mesh)
+    empty_scene.collection.objects.link(obj)
+    from source_phong_addon.blender.importer import import_vmt
+
+    mat = import_vmt(SAMPLES[0], lights=[]).material
+    assert mat.source_phong.mode == "SOURCE" and "Source Phong" in mat.node_tree.nodes
+    mat.source_phong.mode = "BLENDER"
+    with bpy.context.temp_override(material=mat, object=obj):
+        assert bpy.ops.material.source_phong_reimport() == {"FINISHED"}
+    new = next(m for m in bpy.data.materials if m.get("source_phong_vmt") == str(SAMPLES[0].resolve()))
+    kinds = {n.bl_idname for n in new.node_tree.nodes}
+    assert new["source_phong_mode"] == "BLENDER" and new.source_phong.mode == "BLENDER"
+    assert "ShaderNodeBsdfDiffuse" in kinds and ({"ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic"} & kinds
+                                                 or "ShaderNodeScript" in kinds)
+    new.source_phong.mode = "SOURCE"
+    with bpy.context.temp_override(material=new, object=obj):
+        assert bpy.ops.material.source_phong_reimport() == {"FINISHED"}
+    back = next(m for m in bpy.data.materials if m.get("source_phong_vmt") == str(SAMPLES[0].resolve()))
+    assert "Source Phong" in back.node_tree.nodes

@@ -164,6 +164,8 @@ class Graph:
         """Component-wise product; a scalar operand becomes a Scale."""
         for x, y in ((a, b), (b, a)):
             if is_const(x) and tuple(_vec(x)) == (1.0, 1.0, 1.0):
+                if self.is_scalar(y) and not self.is_scalar(x):  # white * s is a vector (s, s, s)
+                    return _vec(y) if is_const(y) else self.vscale((1.0, 1.0, 1.0), y)
                 return y
             if is_const(x) and tuple(_vec(x)) == (0.0, 0.0, 0.0):
                 return (0.0, 0.0, 0.0)

@@ -94,7 +94,7 @@ def build_material(
                if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
     if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb) if not is_const(base_rgb) else _srgb_const(base_rgb)
+        base_rgb = srgb_decode(g, base_rgb)
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
 
     normal = _shading_normal(g, material, bump_rgb)
@@ -192,7 +192,10 @@ SRGB_THRESHOLD = 0.04045
 def srgb_decode(g: Graph, rgb: Any) -> Any:
     """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), in 6 vector nodes:
     c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4, the branch chosen per channel by
-    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it, c <= 1.04)."""
+    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it, c <= 1.04).
+    A constant (a 1x1 texture folded at build time) is decoded here, with no node."""
+    if is_const(rgb):
+        return _srgb_const(rgb)
     group = _srgb_group()
     node = g.node("ShaderNodeGroup")
     node.node_tree = group
