@@ -7,6 +7,8 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from .preferences import MODES, PROFILES
+
 
 class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
     """Import Valve Source materials (.vmt) with the engine's Phong shading"""
@@ -22,28 +24,69 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
     )
     directory: bpy.props.StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
 
+    assign: bpy.props.BoolProperty(
+        name="Assign to selected",
+        description="Put the (last) imported material in the active slot of the selected mesh objects",
+        default=False,
+    )
+    mode: bpy.props.EnumProperty(
+        name="Mode", items=(("PREFS", "From preferences", "The default mode of the add-on preferences"),
+                            *MODES), default="PREFS",
+    )
+    profile: bpy.props.EnumProperty(
+        name="Profile", items=(("PREFS", "From preferences", "The default profile of the add-on preferences"),
+                               *PROFILES), default="PREFS",
+    )
+
     def invoke(self, context, event):
         # Drag and drop (the FileHandler) fills directory + files: import at once, no browser.
         if self.directory and any(f.name for f in self.files):
             return self.execute(context)
         return super().invoke(context, event)
 
+    def selected_paths(self) -> list[Path]:
+        """The chosen files; a chosen folder (no file names) means every .vmt below it."""
+        names = [f.name for f in self.files if f.name]
+        if names:
+            return [Path(self.directory, n) for n in names]
+        target = Path(self.filepath) if self.filepath else Path(self.directory)
+        if target.is_dir() or (not target.suffix and Path(self.directory).is_dir()):
+            folder = target if target.is_dir() else Path(self.directory)
+            return sorted(p for p in folder.rglob("*") if p.suffix.lower() == ".vmt" and p.is_file())
+        return [target]
+
     def execute(self, context):
         from .importer import import_vmt
 
-        paths = [Path(self.directory, f.name) for f in self.files if f.name] or [Path(self.filepath)]
-        failed = 0
-        for path in paths:
-            try:
-                result = import_vmt(path, context=context)
-            except Exception as exc:  # a batch goes on past a bad file
-                failed += 1
-                self.report({"WARNING"}, f"{path}: {exc}")
-                continue
-            for warning in result.warnings:
-                self.report({"INFO"}, f"{path.name}: {warning}")
-        self.report({"INFO"}, f"Imported {len(paths) - failed} material(s), {failed} failed")
-        return {"FINISHED"} if failed < len(paths) else {"CANCELLED"}
+        paths = self.selected_paths()
+        if not paths:
+            self.report({"WARNING"}, "No .vmt files selected")
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, len(paths))
+        failed, approximated = [], 0
+        try:
+            for i, path in enumerate(paths):
+                wm.progress_update(i)
+                try:
+                    result = import_vmt(
+                        path, context=context, assign=self.assign,
+                        mode=None if self.mode == "PREFS" else self.mode,
+                        profile=None if self.profile == "PREFS" else self.profile,
+                    )
+                except Exception as exc:  # a batch goes on past a bad file and lists it
+                    failed.append(path)
+                    self.report({"WARNING"}, f"{path.name}: {exc}")
+                    continue
+                approximated += bool(result.warnings or result.source.unsupported)
+                for line in (*result.warnings, *(f"unsupported: {u}" for u in result.source.unsupported)):
+                    self.report({"INFO"}, f"{path.name}: {line}")
+        finally:
+            wm.progress_end()
+        summary = (f"Imported {len(paths) - len(failed)} material(s), {approximated} with warnings or "
+                   f"unsupported parameters (see the Source Phong panel), {len(failed)} failed")
+        self.report({"WARNING"} if failed else {"INFO"}, summary)
+        return {"FINISHED"} if len(failed) < len(paths) else {"CANCELLED"}
 
 
 class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):

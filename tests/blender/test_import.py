@@ -238,3 +238,24 @@ def test_mode_switch_rebuilds_as_blender_lit_and_back(addon, empty_scene):
         assert bpy.ops.material.source_phong_reimport() == {"FINISHED"}
     back = next(m for m in bpy.data.materials if m.get("source_phong_vmt") == str(SAMPLES[0].resolve()))
     assert "Source Phong" in back.node_tree.nodes
+
+
+def test_operator_imports_a_whole_folder_the_corpus(addon, empty_scene, corpus):
+    bpy = addon
+    res = bpy.ops.import_scene.source_phong_vmt(directory=str(corpus), filepath=str(corpus))
+    assert res == {"FINISHED"}
+    imported = [m for m in bpy.data.materials if "source_phong_vmt" in m]
+    # every corpus VMT reads (only a truly malformed file may fail, and none is that bad)
+    assert len(imported) == len(list(corpus.rglob("*.vmt")))
+
+
+def test_operator_assigns_and_uses_the_requested_mode(addon, empty_scene):
+    bpy = addon
+    mesh = bpy.data.meshes.new("m")
+    obj = bpy.data.objects.new("o", mesh)
+    empty_scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    res = bpy.ops.import_scene.source_phong_vmt(filepath=str(SAMPLES[0]), assign=True, mode="BLENDER")
+    assert res == {"FINISHED"}
+    assert obj.active_material is not None and obj.active_material["source_phong_mode"] == "BLENDER"
