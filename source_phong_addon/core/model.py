@@ -336,54 +336,93 @@ def _finite_texture(tex: Texture) -> Texture:
 
 class _Sampler:
     """``texture.sample`` (bilinear, texel centres at (i + 0.5)/size, repeat or clamp per the VTF
-    flags, Blender UV with v up) prepared once per texture: channels-first float64 texels and
-    flat-index gathers, several times faster than the general function; same values."""
+    flags, Blender UV with v up) prepared once per texture; same values, several times faster.
+
+    Every texel the filter can start at is stored with its step to the right-hand neighbour,
+    (t[x], t[x+1] - t[x]) in float32, as one 32-byte row: a bilinear lookup is then two row
+    gathers (top and bottom) and the texel lerp t[x] + (t[x+1] - t[x]) * fx rounds exactly as
+    when the neighbours are fetched one by one. Clamped axes get a copy of the edge texel on
+    both sides, so the start index clip(x + 1, 0, w) needs no special case at the borders.
+    """
 
     def __init__(self, tex: Texture, frame: int = 0, channels: int = 4) -> None:
-        img = tex.pixels[frame % tex.frames]
+        img = np.asarray(tex.pixels[frame % tex.frames][..., :channels], dtype=np.float32)
         self.h, self.w = int(img.shape[0]), int(img.shape[1])
-        # (channels, H*W): only the channels the shader reads (rgb for warps, masks and cubes)
-        self.texels = np.ascontiguousarray(img.reshape(-1, 4)[:, :channels].T, dtype=np.float32)
+        self.channels = channels
         self.clamp_s, self.clamp_t = tex.clamp_s, tex.clamp_t
         self.colour_space = tex.colour_space
-        self.constant = self.texels[:, 0].astype(np.float64) if self.h == self.w == 1 else None
+        self.constant = img[0, 0].astype(np.float64) if self.h == self.w == 1 else None
+        if self.clamp_s:  # start index j = clip(x + 1, 0, w) into [t0, t0 .. t(w-1), t(w-1)]
+            padded = np.concatenate([img[:, :1], img, img[:, -1:]], axis=1)
+            left, right = padded[:, :-1], padded[:, 1:]
+        else:  # start index x mod w; the neighbour wraps
+            left, right = img, np.roll(img, -1, axis=1)
+        self.row_w = left.shape[1]
+        table = np.zeros((self.h * self.row_w, 8), dtype=np.float32)
+        table[:, :channels] = left.reshape(-1, channels)
+        table[:, 4:4 + channels] = (right - left).reshape(-1, channels)
+        self.table = table
 
-    def _wrap(self, i: np.ndarray, n: int, clamp: bool) -> np.ndarray:
+    @staticmethod
+    def _wrap(i: np.ndarray, n: int, clamp: bool) -> np.ndarray:
         if clamp:
             return np.clip(i, 0, n - 1)
         return np.bitwise_and(i, n - 1) if n & (n - 1) == 0 else np.mod(i, n)
 
-    def __call__(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """RGBA (channels, n) at Blender UVs."""
+    def rows(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The v half of a lookup (top and bottom row offsets, weight), to share between lookups
+        at the same v (the phong warp's v = 1 - F is the same for every light); None for 1 row."""
+        if self.h == 1 or self.constant is not None:
+            return None
+        # Reduce huge coordinates first (indices are int64).
+        if not np.abs(v).max(initial=0.0) < 1e9:
+            v = np.clip(v, -1.0, 2.0) if self.clamp_t else v - np.floor(v)
+        y = (1.0 - v) * self.h - 0.5
+        y0 = np.floor(y)
+        fy = (y - y0).astype(np.float32)
+        yi = y0.astype(np.int64)
+        ya = self._wrap(yi, self.h, self.clamp_t) * self.row_w
+        yb = self._wrap(yi + 1, self.h, self.clamp_t) * self.row_w
+        return ya, yb, fy
+
+    def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
+                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``."""
         if self.constant is not None:
-            return np.broadcast_to(self.constant[:, None], (self.constant.size, np.shape(u)[0]))
+            return np.broadcast_to(self.constant[:, None], (self.channels, np.shape(u)[0]))
         # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
         if not np.abs(u).max(initial=0.0) < 1e9:
             u = np.clip(u, -1.0, 2.0) if self.clamp_s else u - np.floor(u)
         x = u * self.w - 0.5
-        if self.h == 1:
-            y = None
-        else:
-            if not np.abs(v).max(initial=0.0) < 1e9:
-                v = np.clip(v, -1.0, 2.0) if self.clamp_t else v - np.floor(v)
-            y = (1.0 - v) * self.h - 0.5
         x0 = np.floor(x)
         fx = (x - x0).astype(np.float32)
         xi = x0.astype(np.int64)
-        xa, xb = self._wrap(xi, self.w, self.clamp_s), self._wrap(xi + 1, self.w, self.clamp_s)
-        if y is None:  # a 1-row strip (light warps): both rows are the same texels
-            a, b = np.take(self.texels, xa, axis=1), np.take(self.texels, xb, axis=1)
-            return a + (b - a) * fx
-        y0 = np.floor(y)
-        fy = (y - y0).astype(np.float32)
-        yi = y0.astype(np.int64)
-        ya = self._wrap(yi, self.h, self.clamp_t) * self.w
-        yb = self._wrap(yi + 1, self.h, self.clamp_t) * self.w
-        c00, c01 = np.take(self.texels, ya + xa, axis=1), np.take(self.texels, ya + xb, axis=1)
-        c10, c11 = np.take(self.texels, yb + xa, axis=1), np.take(self.texels, yb + xb, axis=1)
-        top = c00 + (c01 - c00) * fx
-        bottom = c10 + (c11 - c10) * fx
-        return top + (bottom - top) * fy
+        if self.clamp_s:
+            xj = np.clip(xi + 1, 0, self.w)
+        else:
+            xj = self._wrap(xi, self.w, False)
+        if rows is None and self.h > 1:
+            rows = self.rows(v)
+        if rows is None:  # a 1-row strip (light warps): one gather
+            return self._texel_lerp(xj, fx)
+        ya, yb, fy = rows
+        top = self._texel_lerp(ya + xj, fx)
+        bottom = self._texel_lerp(yb + xj, fx)
+        bottom -= top
+        bottom *= fy
+        top += bottom
+        return top
+
+    def _texel_lerp(self, index: np.ndarray, fx: np.ndarray) -> np.ndarray:
+        """t[x] + (t[x+1] - t[x]) * fx in float32, (channels, n), from the rows at ``index``."""
+        # Gathered pixel-major (fast 32-byte rows), then made channel-major: strided float32
+        # arithmetic on (n, 4) views is several times slower than one transposing copy.
+        pairs = np.ascontiguousarray(np.take(self.table, index, axis=0).T)
+        step = pairs[4:4 + self.channels]
+        step *= fx
+        texel = pairs[:self.channels]
+        texel += step
+        return texel
 
 
 def _lookup(tex: _Sampler | None, uv: np.ndarray, default: Sequence[float]) -> np.ndarray:
