@@ -20,7 +20,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,7 @@ from ..core.model import GBuffer, evaluate
 from ..core.params import Exponent, SourceMaterial
 from ..core.scene import ChannelSpec, gbuffer_from_channels, read_exr
 from ..core.texture import Texture
-from .compare import interior, metrics, to_8bit
+from .compare import BOUND, interior, metrics, to_8bit
 from .scenes import set_world
 
 SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150] (issue 6 tests)
@@ -305,45 +305,242 @@ def time_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str, Te
 
 # --- extreme cases -----------------------------------------------------------------------------------
 
-EXTREMES: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("k=0.01", {"exponent": Exponent("constant", 0.01)}),
-    ("k=0.5", {"exponent": Exponent("constant", 0.5)}),
-    ("k=1", {"exponent": Exponent("constant", 1.0)}),
-    ("k=150", {"exponent": Exponent("constant", 150.0)}),
-    ("k=1000", {"exponent": Exponent("constant", 1000.0)}),
-    ("k=1e4", {"exponent": Exponent("constant", 1e4)}),
-    ("k=0 (fastpath)", {"exponent": Exponent("fastpath", 0.0), "fastpath": True}),
-    ("boost=0", {"boost": 0.0}),
-    ("boost=-1", {"boost": -1.0}),
-    ("boost=1000", {"boost": 1000.0}),
-    ("ranges=[0 0 0]", {"fresnel_ranges": (0.0, 0.0, 0.0)}),
-    ("ranges=[1 1 1]", {"fresnel_ranges": (1.0, 1.0, 1.0)}),
-    ("ranges=[1 3 8]", {"fresnel_ranges": (1.0, 3.0, 8.0)}),
-    ("ranges=[-5 0 100]", {"fresnel_ranges": (-5.0, 0.0, 100.0)}),
+@dataclass(frozen=True)
+class Extreme:
+    """One extreme case: material changes on the base lobe material, or a VMT (with textures
+    written by :func:`write_extreme_files`) read through the real pipeline; optionally on the
+    plane with the camera and / or the point light moved (grazing angles)."""
+
+    label: str
+    change: Mapping[str, Any] = field(default_factory=dict)
+    vmt: str | None = None  # VMT body, written to materials/extreme/<slug>.vmt
+    scene: str = "sphere"
+    camera: tuple[float, float, float] | None = None
+    lens: float | None = None
+    light: tuple[float, float, float] | None = None
+
+
+# a flat float normal map: the engine runs the skin path only with a $bumpmap (spec §0)
+_LOBE_VMT = '"$phong" "1" "$phongfresnelranges" "[1 1 1]" "$phongboost" "1" "$bumpmap" "extreme/normal_flat"'
+EXTREMES: tuple[Extreme, ...] = (
+    Extreme("k=0.01", {"exponent": Exponent("constant", 0.01)}),
+    Extreme("k=0 (texture path)", vmt=f'{_LOBE_VMT} "$phongexponenttexture" "extreme/exponent_255"'
+                                      ' "$phongexponentfactor" "-1"'),  # spec §2.5: 1 + (−1)·1 = 0
+    Extreme("k=0.5", {"exponent": Exponent("constant", 0.5)}),
+    Extreme("$phong without $bumpmap (no skin path)", vmt='"$phong" "1" "$phongexponent" "16"'),
+    Extreme("exponent texels 0 / 255", vmt=f'{_LOBE_VMT} "$phongexponenttexture" "extreme/exponent_0_255"'),
+    Extreme("k=1", {"exponent": Exponent("constant", 1.0)}),
+    Extreme("normal map: zero-length texels", vmt=f'{_LOBE_VMT.replace("normal_flat", "normal_zero")}'
+                                                  ' "$phongexponent" "16"'),
+    Extreme("k=150", {"exponent": Exponent("constant", 150.0)}),
+    Extreme("normal map: back-facing normals", vmt=f'{_LOBE_VMT.replace("normal_flat", "normal_backfacing")}'
+                                                   ' "$phongexponent" "4"'),
+    Extreme("k=1000", {"exponent": Exponent("constant", 1000.0)}),
+    Extreme("grazing view", {"fresnel_ranges": (0.0, 0.5, 1.0)}, scene="plane", camera=(0.0, -3.2, 0.4),
+            lens=120.0, light=(0.0, 3.2, 1.5)),
+    Extreme("k=1e4", {"exponent": Exponent("constant", 1e4)}),
+    Extreme("grazing light", {"exponent": Exponent("constant", 4.0)}, scene="plane", light=(0.0, 3.0, 0.05)),
+    Extreme("k=0 (fastpath)", {"exponent": Exponent("fastpath", 0.0), "fastpath": True}),
+    Extreme("grazing view and light", {"fresnel_ranges": (0.0, 0.5, 1.0)}, scene="plane",
+            camera=(0.0, -3.2, 0.3), lens=120.0, light=(0.0, 3.2, 0.3)),
+    Extreme("boost=0", {"boost": 0.0}),
+    Extreme("boost=-1", {"boost": -1.0}),
+    Extreme("boost=1000", {"boost": 1000.0}),
+    Extreme("ranges=[0 0 0]", {"fresnel_ranges": (0.0, 0.0, 0.0)}),
+    Extreme("ranges=[1 1 1]", {"fresnel_ranges": (1.0, 1.0, 1.0)}),
+    Extreme("ranges=[1 3 8]", {"fresnel_ranges": (1.0, 3.0, 8.0)}),
+    Extreme("ranges=[-5 0 100]", {"fresnel_ranges": (-5.0, 0.0, 100.0)}),
 )
+# the CI subset (tests/harness/test_report.py): every texture case, grazing light, a few values
+QUICK_EXTREMES = tuple(e for e in EXTREMES if e.vmt is not None or e.label in
+                       ("k=0.01", "k=1e4", "k=0 (fastpath)", "grazing view and light", "boost=1000",
+                        "ranges=[-5 0 100]"))
 BRIGHT = (1e3, 1e5, 1e7)  # light energy factors for the half-float probe
+HALF_MAX = 65504.0
+
+# What the engines cannot do, named in the report where a case goes past the bound (issue 6).
+LIMITS: Mapping[str, str] = {
+    "bright": "EEVEE's beauty is float16: it saturates at 65504 (never Inf). Source-exact clamps its colour "
+              "to 65504 before the Emission, so both engines give the same; Blender-lit BSDFs cannot be "
+              "clamped (the light is outside the material)",
+    "broad": "Blender-lit: no GGX lobe is broader than roughness 1 (k < 1 and the FASTPATH k = 0 lobe, a "
+             "hemisphere about R, use the k = 1 fit)",
+    "fresnel": "Blender-lit: a negative Fresnel factor makes a negative BSDF colour, and ×100 at grazing "
+               "angles multiplies the lobe's shape error where GGX and Phong differ most",
+    "backfacing": "Blender-lit: Cycles' closures bend shading normals that face away from the viewer "
+                  "(valid-reflection adjustment) where the engine uses them as is; both engines' BSDFs give "
+                  "no light from below the geometric surface",
+    "diffuse": "Blender-lit: Lambert instead of half-Lambert (docs/blender_lit.md)",
+}
 
 
-def extreme_suite(stage: Stage, base: SourceMaterial, modes: Sequence[str] = ("source", "blender"),
-                  cases: Sequence[tuple[str, dict[str, Any]]] = EXTREMES) -> list[dict[str, Any]]:
+def write_extreme_files(root: Path) -> Path:
+    """The extreme suite's textures and VMTs under ``root``/materials/extreme (real VTFs, read
+    back through core.resolve and core.textures like any material); returns the VMT folder."""
+    from sourcepp import vtfpp
+
+    fmt = vtfpp.ImageFormat
+    folder = root / "materials" / "extreme"
+    folder.mkdir(parents=True, exist_ok=True)
+
+    def vtf(name: str, texels: np.ndarray, out: Any) -> None:
+        opts = vtfpp.VTF.CreationOptions()
+        opts.output_format = out
+        opts.compute_mips = opts.compute_thumbnail = opts.compute_reflectivity = False
+        opts.compute_transparency_flags = False
+        h, w = texels.shape[:2]
+        src = fmt.RGBA32323232F if texels.dtype == np.float32 else fmt.RGBA8888
+        data = vtfpp.VTF.create(np.ascontiguousarray(texels).tobytes(), src, w, h, opts).bake()
+        (folder / f"{name}.vtf").write_bytes(data)
+
+    cols = np.arange(8)[None, :, None]
+    # float texels: (0.5, 0.5, 0.5) decodes to the zero vector (8-bit 128 does not: 2·128/255 − 1 ≠ 0)
+    zero = np.where(cols % 4 == 3, np.float32([0.5, 0.5, 1.0, 1.0]), np.float32([0.5, 0.5, 0.5, 1.0]))
+    vtf("normal_zero", np.broadcast_to(zero, (8, 8, 4)).astype(np.float32), fmt.RGBA32323232F)
+    vtf("normal_flat", np.broadcast_to(np.float32([0.5, 0.5, 1.0, 1.0]), (8, 8, 4)).copy(), fmt.RGBA32323232F)
+    # inverted (0, 0, −1), lying in the tangent plane (±1, 0, 0), tilted 80° away (0, 0.98, −0.17)
+    facing = np.array([[128, 128, 0, 255], [255, 128, 128, 255], [0, 128, 128, 255], [128, 253, 106, 255]],
+                      np.uint8)
+    vtf("normal_backfacing", np.broadcast_to(facing[cols[..., 0] % 4], (8, 8, 4)).copy(), fmt.BGRA8888)
+    expo = np.where(cols % 4 < 2, np.uint8([0, 0, 0, 255]), np.uint8([255, 0, 0, 255]))  # R = 0 → k 1, 255 → 150
+    vtf("exponent_0_255", np.broadcast_to(expo, (8, 8, 4)).copy(), fmt.BGRA8888)
+    vtf("exponent_255", np.full((8, 8, 4), 255, np.uint8), fmt.BGRA8888)
+    for case in EXTREMES:
+        if case.vmt is not None:
+            (folder / f"{_file_slug(case.label)}.vmt").write_text(f'"VertexLitGeneric"\n{{\n{case.vmt}\n}}\n')
+    return folder
+
+
+def extreme_materials(base: SourceMaterial, cases: Sequence[Extreme], folder: Path
+                      ) -> list[tuple[Extreme, SourceMaterial, dict[str, Texture]]]:
+    from .materials import load
+
+    out = []
+    for case in cases:
+        if case.vmt is not None:
+            m, tex, _ = load(folder / f"{_file_slug(case.label)}.vmt")
+        else:
+            m, tex = replace(base, **case.change), {}
+        out.append((case, m, tex))
+    return out
+
+
+def extreme_verdict(case: str, mode: str, engine: str, row: Mapping[str, Any]) -> str:
+    """"exact" (Source-exact within 2/255 of the model), "approximate" (Blender-lit, finite), or
+    the engine's limit that the case runs into (LIMITS)."""
+    if row.get("nan") or row.get("inf"):
+        return "FAIL: non-finite output"
+    if case.startswith("light x"):
+        if row["beauty_max"] >= HALF_MAX * (1 - 1e-6):
+            return "limit: " + LIMITS["bright"]
+        return "finite"
+    if mode == "source":
+        return "exact" if row["max"] <= BOUND else "FAIL: beyond 2/255"
+    if case in ("k=0.01", "k=0.5", "k=0 (fastpath)", "k=0 (texture path)"):
+        return "limit: " + LIMITS["broad"]
+    if case.startswith("ranges=[-5") or case.startswith("ranges=[1 3 8") or case == "boost=-1":
+        return "limit: " + LIMITS["fresnel"]
+    if "back-facing" in case:
+        return "limit: " + LIMITS["backfacing"]
+    return "approximate: " + LIMITS["diffuse"]
+
+
+class _Placed:
+    """Camera / point light moved for one case, restored afterwards."""
+
+    def __init__(self, stage: Stage, case: Extreme):
+        self.stage, self.case = stage, case
+
+    def __enter__(self) -> None:
+        from .scenes import _look_at
+
+        canon = self.stage.canon
+        self.saved = (tuple(canon.camera.location), canon.camera.data.lens, canon.camera.rotation_euler.copy(),
+                      tuple(canon.lights[0].location))
+        if self.case.camera is not None:
+            canon.camera.location = self.case.camera
+            _look_at(canon.camera, (0.0, 0.0, 0.0))
+        if self.case.lens is not None:
+            canon.camera.data.lens = self.case.lens
+        if self.case.light is not None:
+            canon.lights[0].location = self.case.light
+        self.stage.bpy.context.view_layer.update()
+
+    def __exit__(self, *exc: Any) -> None:
+        canon = self.stage.canon
+        canon.camera.location, canon.camera.data.lens, canon.camera.rotation_euler, canon.lights[0].location = \
+            self.saved
+        self.stage.bpy.context.view_layer.update()
+
+
+def extreme_suite(engine: str, base: SourceMaterial, folder: Path, *, resolution: int = 48,
+                  modes: Sequence[str] = ("source", "blender"), cases: Sequence[Extreme] = EXTREMES,
+                  bright: Sequence[float] = BRIGHT, sphere: Stage | None = None) -> list[dict[str, Any]]:
+    """Each case in each mode, one engine, against the model, under the point light alone (black
+    world); then the bright-light probe. ``sphere``: a Stage("sphere", n_lights=1) to reuse (a new
+    Stage resets Blender's data, so the plane cases run after the sphere's). Rows keep
+    ``_beauty`` (8-bit) for :func:`cross_engine`."""
     rows = []
-    for label, change in cases:
-        m = replace(base, **change)
-        for mode in modes:
-            stage.assign(build_mode(stage, m, {}, mode))
-            shot = stage.render(1)
-            err = image_errors(shot, m, {})
-            err.pop("_images")
-            rows.append({"case": label, "engine": stage.engine, "mode": mode, **err})
-    for factor in BRIGHT:
-        stage.set_light_energy(factor)
-        for mode in modes:
-            stage.assign(build_mode(stage, base, {}, mode))
-            shot = stage.render(1)
-            rows.append({"case": f"light x{factor:g}", "engine": stage.engine, "mode": mode, **finite_report(shot),
-                         "beauty_max": float(np.nanmax(np.where(np.isfinite(shot.beauty), shot.beauty, 0.0)))})
-    stage.set_light_energy(1.0)
+    todo = extreme_materials(base, cases, folder)
+    for scene_name in ("sphere", "plane"):
+        here = [t for t in todo if t[0].scene == scene_name]
+        if not here and not (scene_name == "sphere" and bright):
+            continue
+        if scene_name == "sphere" and sphere is not None:
+            stage = sphere
+        else:
+            stage = Stage(scene_name, engine, resolution, n_lights=1)
+        stage.set_world((0.0, 0.0, 0.0))
+        for case, m, tex in here:
+            with _Placed(stage, case):
+                for mode in modes:
+                    stage.assign(build_mode(stage, m, tex, mode))
+                    shot = stage.render(1)
+                    err = image_errors(shot, m, tex)
+                    rendered, _, mask = err.pop("_images")
+                    row = {"case": case.label, "scene": case.scene, "engine": stage.engine, "mode": mode, **err,
+                           "normal_length_min": _normal_length_min(shot)}
+                    row["verdict"] = extreme_verdict(case.label, mode, stage.engine, row)
+                    row["_beauty"] = (to_8bit(rendered), mask)
+                    rows.append(row)
+        if scene_name != "sphere":
+            continue
+        for factor in bright:
+            stage.set_light_energy(factor)
+            for mode in modes:
+                stage.assign(build_mode(stage, base, {}, mode))
+                shot = stage.render(1)
+                row = {"case": f"light x{factor:g}", "scene": "sphere", "engine": stage.engine, "mode": mode,
+                       **finite_report(shot),
+                       "beauty_max": float(np.nanmax(np.where(np.isfinite(shot.beauty), shot.beauty, 0.0)))}
+                row["verdict"] = extreme_verdict(row["case"], mode, stage.engine, row)
+                rows.append(row)
+        stage.set_light_energy(1.0)
     return rows
+
+
+def _normal_length_min(shot: Shot) -> float:
+    """Shortest shading normal (the group's AOV) on covered pixels: 0 means no direction."""
+    n = np.linalg.norm(np.asarray(shot.gbuffer.normal), axis=-1)[shot.coverage]
+    return float(n.min()) if n.size else float("nan")
+
+
+def cross_engine(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """EEVEE against Cycles, per case and mode (8-bit levels on pixels interior in both); pops
+    the rows' ``_beauty``."""
+    by: dict[tuple[str, str], dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+    for r in rows:
+        if "_beauty" in r:
+            by.setdefault((r["case"], r["mode"]), {})[r["engine"]] = r.pop("_beauty")
+    out = []
+    for (case, mode), shots in by.items():
+        if "cycles" in shots and "eevee" in shots:
+            (a, ma), (b, mb) = shots["cycles"], shots["eevee"]
+            mask = ma & mb
+            d = np.abs(a - b).max(axis=-1)[mask]
+            out.append({"case": case, "mode": mode, "max": float(d.max(initial=0.0)),
+                        "rmse": float(np.sqrt((d * d).mean())) if d.size else 0.0, "pixels": int(mask.sum())})
+    return out
 
 
 # --- figures -----------------------------------------------------------------------------------------
@@ -376,35 +573,134 @@ def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], path: Path) -> N
     write_png(path, strip)
 
 
-def loglog_plot(series: Mapping[str, Sequence[tuple[float, float]]], path: Path, size: int = 320) -> None:
-    """A log-log scatter/line plot (x = seconds, y = RMSE) drawn with numpy; one colour per series."""
-    palette = [(0.9, 0.2, 0.2), (0.2, 0.6, 0.9), (0.2, 0.8, 0.3), (0.9, 0.7, 0.1), (0.7, 0.3, 0.9), (0.5, 0.5, 0.5)]
+# 3 x 5 bitmap digits for tick labels (no font files needed): rows top to bottom, 3 bits each
+_GLYPHS = {
+    "0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7), "4": (5, 5, 7, 1, 1),
+    "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1), "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7),
+    ".": (0, 0, 0, 0, 2), "-": (0, 0, 7, 0, 0), "e": (0, 7, 5, 6, 7), "s": (0, 3, 6, 3, 6),
+}
+PALETTE = ((0.9, 0.2, 0.2), (0.2, 0.6, 0.9), (0.2, 0.8, 0.3), (0.9, 0.7, 0.1), (0.7, 0.3, 0.9), (0.5, 0.5, 0.5))
+PALETTE_NAMES = ("red", "blue", "green", "yellow", "purple", "grey")
+
+
+def draw_text(img: np.ndarray, text: str, x: int, y: int, scale: int = 2, colour: float = 0.0) -> None:
+    """Stamp ``text`` (digits, '.', '-', 'e', 's') with its top-left corner at (x, y)."""
+    for i, ch in enumerate(text):
+        rows = _GLYPHS.get(ch)
+        if rows is None:
+            continue
+        for r, bits in enumerate(rows):
+            for c in range(3):
+                if bits >> (2 - c) & 1:
+                    y0, x0 = y + r * scale, x + (i * 4 + c) * scale
+                    img[max(y0, 0):max(y0 + scale, 0), max(x0, 0):max(x0 + scale, 0)] = colour
+
+
+def _tick_label(v: float) -> str:
+    return f"{v:g}" if 1e-3 <= v < 1e4 else f"{v:.0e}".replace("+0", "").replace("-0", "-").replace("+", "")
+
+
+def _decades(lo: float, hi: float) -> list[float]:
+    """Tick values 1, 2, 5 × 10^n inside [10^lo, 10^hi] (all three only when few decades)."""
+    out = []
+    steps = (1.0, 2.0, 5.0) if hi - lo < 2.5 else (1.0,)
+    for e in range(math.floor(lo) - 1, math.ceil(hi) + 1):
+        out += [m * 10.0 ** e for m in steps if lo <= math.log10(m * 10.0 ** e) <= hi]
+    return out
+
+
+def loglog_plot(series: Mapping[str, Sequence[tuple[float, float]]], path: Path, size: int = 400) -> dict[str, Any]:
+    """A log-log line plot (x = seconds, y = RMSE in 8-bit levels) drawn with numpy: axes, tick
+    marks at 1, 2, 5 × 10^n with their values in a bitmap font (x below, y at the left), one
+    colour per series (PALETTE, in ``series`` order). Returns the axis ranges (also given in the
+    report's text)."""
     img = np.ones((size, size, 3))
     pts = [(x, y) for s in series.values() for x, y in s if x > 0 and y > 0]
     if not pts:
         write_png(path, img)
-        return
+        return {}
     xs, ys = np.log10([p[0] for p in pts]), np.log10([p[1] for p in pts])
-    x0, x1 = xs.min() - 0.1, xs.max() + 0.1
-    y0, y1 = ys.min() - 0.1, ys.max() + 0.1
-    pad = 20
-    img[pad:size - pad, pad] = 0.0
-    img[size - pad, pad:size - pad] = 0.0
-    for i, (_, s) in enumerate(series.items()):
-        col = palette[i % len(palette)]
+    x0, x1 = float(xs.min()) - 0.1, float(xs.max()) + 0.1
+    y0, y1 = float(ys.min()) - 0.1, float(ys.max()) + 0.1
+    left, bottom, top, right = 56, 30, 10, 10
+    w, h = size - left - right, size - top - bottom
+
+    def to_px(x: float, y: float) -> tuple[int, int]:
+        return (int(left + (math.log10(x) - x0) / (x1 - x0) * w), int(top + h - (math.log10(y) - y0) / (y1 - y0) * h))
+
+    img[top:top + h + 1, left] = 0.0
+    img[top + h, left:left + w + 1] = 0.0
+    for v in _decades(x0, x1):
+        px, _ = to_px(v, 10.0 ** y0)
+        major = abs(math.log10(v) - round(math.log10(v))) < 1e-9
+        img[top:top + h, px] = np.minimum(img[top:top + h, px], 0.92 if major else 0.97)  # grid line
+        img[top + h:top + h + (6 if major else 3), px] = 0.0
+        label = _tick_label(v)
+        draw_text(img, label, px - len(label) * 4 + 1, top + h + 9)
+    for v in _decades(y0, y1):
+        _, py = to_px(10.0 ** x0, v)
+        major = abs(math.log10(v) - round(math.log10(v))) < 1e-9
+        img[py, left:left + w] = np.minimum(img[py, left:left + w], 0.92 if major else 0.97)
+        img[py, left - (6 if major else 3):left] = 0.0
+        label = _tick_label(v)
+        draw_text(img, label, left - 9 - len(label) * 8, py - 5)
+    draw_text(img, "s", left + w - 8, top + h - 14)  # x unit: seconds
+    for i, s in enumerate(series.values()):
+        col = PALETTE[i % len(PALETTE)]
         prev = None
         for x, y in s:
             if x <= 0 or y <= 0:
                 continue
-            px = int(pad + (math.log10(x) - x0) / (x1 - x0) * (size - 2 * pad))
-            py = int(size - pad - (math.log10(y) - y0) / (y1 - y0) * (size - 2 * pad))
+            px, py = to_px(x, y)
             img[max(py - 2, 0):py + 3, max(px - 2, 0):px + 3] = col
             if prev is not None:
-                for t in np.linspace(0, 1, 50):
+                for t in np.linspace(0, 1, 80):
                     qx, qy = int(prev[0] + t * (px - prev[0])), int(prev[1] + t * (py - prev[1]))
                     img[qy, qx] = col
             prev = (px, py)
     write_png(path, img)
+    return {"x_seconds": [10.0 ** x0, 10.0 ** x1], "y_rmse_levels": [10.0 ** y0, 10.0 ** y1]}
+
+
+# --- error floors -------------------------------------------------------------------------------------
+
+FLOOR_TOLERANCE = 0.10  # "at its floor": within 10% of the lowest error measured (plus 0.01 level)
+
+
+def mean_series(rows: Iterable[Mapping[str, Any]]) -> dict[str, list[dict[str, float]]]:
+    """Per "engine/mode": the mean RMSE, max and seconds over materials at each sample count."""
+    acc: dict[str, dict[int, list[Mapping[str, Any]]]] = {}
+    for r in rows:
+        if "rmse" in r:
+            acc.setdefault(f"{r['engine']}/{r['mode']}", {}).setdefault(int(r["samples"]), []).append(r)
+    return {key: [{"samples": n, "rmse": statistics.fmean(x["rmse"] for x in rs),
+                   "max": statistics.fmean(x["max"] for x in rs),
+                   "seconds": statistics.fmean(x["seconds"] for x in rs), "n": len(rs)}
+                  for n, rs in sorted(by.items())] for key, by in acc.items()}
+
+
+def error_floors(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per engine/mode (material "all": the mean over materials) and per material: the lowest
+    RMSE measured and the first sample count (and its render time) within FLOOR_TOLERANCE of it."""
+    out = []
+
+    def floor(points: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+        best = min(p["rmse"] for p in points)
+        first = next(p for p in points if p["rmse"] <= best * (1 + FLOOR_TOLERANCE) + 0.01)
+        return {"floor_rmse": best, "samples": first["samples"], "seconds": first["seconds"],
+                "rmse": first["rmse"], "max_samples": points[-1]["samples"]}
+
+    for key, points in mean_series(rows).items():
+        engine, mode = key.split("/")
+        out.append({"engine": engine, "mode": mode, "material": "all", "materials": points[0]["n"], **floor(points)})
+    by: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        if "rmse" in r:
+            by.setdefault((r["engine"], r["mode"], r["material"]), []).append(r)
+    for (engine, mode, material), points in by.items():
+        out.append({"engine": engine, "mode": mode, "material": material,
+                    **floor(sorted(points, key=lambda p: p["samples"]))})
+    return out
 
 
 # --- the report --------------------------------------------------------------------------------------
@@ -425,12 +721,14 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
     summary: dict[str, Any] = {"format": "source-phong-report/1", "quick": quick, "resolution": resolution,
                                "blender": bpy.app.version_string, "platform": platform.platform(),
                                "bounds": SPECULAR_BOUNDS, "specular": [], "images": [], "extremes": []}
+    folder = write_extreme_files(out / "extreme")
     for engine in engines:
         configs = ("bsdf", "sourceio", "plumber") + (("osl", "multi_ggx") if engine == "cycles" else ())
         stage = Stage("sphere", engine, resolution, n_lights=1, osl=engine == "cycles")
         stage.set_world((0.0, 0.0, 0.0))
         summary["specular"] += specular_sweep(stage, lobe, {}, ks, configs)
-        summary["extremes"] += extreme_suite(stage, lobe, cases=EXTREMES if not quick else EXTREMES[:: 2])
+        summary["extremes"] += extreme_suite(engine, lobe, folder, resolution=resolution, sphere=stage,
+                                             cases=QUICK_EXTREMES if quick else EXTREMES)
         stage = Stage("sphere", engine, resolution, n_lights=3)
         stage.set_world(tuple(sum(c[i] for c in stage.canon.ambient.colors) / 6.0 for i in range(3)))
         for material, textures in materials:
@@ -448,21 +746,24 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
                 rows[0]["figure"] = f"figures/{name}"
                 summary["images"] += rows
     summary["specular_summary"] = summarise_sweep(summary["specular"])
-    series: dict[str, list[tuple[float, float]]] = {}
-    for r in summary["images"]:
-        if "rmse" in r:
-            series.setdefault(f"{r['engine']}/{r['mode']}", []).append((r["seconds"], max(r["rmse"], 1e-3)))
-    for key in series:
-        series[key] = _mean_by_time(series[key])
-    loglog_plot(series, figs / "error_vs_time.png")
-    summary["plot"] = {"file": "figures/error_vs_time.png", "series": list(series)}
+    means = mean_series(summary["images"])
+    series = {key: [(p["seconds"], max(p["rmse"], 1e-3)) for p in points] for key, points in means.items()}
+    axes = loglog_plot(series, figs / "error_vs_time.png")
+    summary["plot"] = {"file": "figures/error_vs_time.png", "series": list(series),
+                       "colours": [PALETTE_NAMES[i % len(PALETTE_NAMES)] for i in range(len(series))],
+                       "points": "mean over materials per sample count", **axes}
+    summary["error_vs_time"] = means
+    summary["floors"] = error_floors([r for r in summary["images"] if "rmse" in r])
+    summary["extremes_cross_engine"] = cross_engine(summary["extremes"])
+    for r in summary["extremes"]:
+        r.pop("_beauty", None)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     (out / "report.md").write_text(markdown(summary))
     return summary
 
 
-def _mean_by_time(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    return sorted(points)
+def _file_slug(label: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in label).strip("_")[:60]
 
 
 def _slug(path: str) -> str:
@@ -482,9 +783,24 @@ def markdown(s: Mapping[str, Any]) -> str:
     for r in s["specular"]:
         lines.append(f"| {r['engine']} | {r['config']} | {r['k']:g} | {100 * r['rel_rmse']:.2f}% |"
                      f" {100 * r['rel_rmse_best_scale']:.2f}% | {r['energy_ratio']:.3f} | {r['seconds']:.3f} |")
+    plot = s.get("plot", {})
     lines += ["", "## Full images: error (8-bit sRGB levels) against render time", "",
-              "![error vs time](figures/error_vs_time.png)", "",
-              "| material | engine | mode | samples | s | max | RMSE | p99 | specular rel RMSE | figure |",
+              "![error vs time](figures/error_vs_time.png)", ""]
+    if "x_seconds" in plot:
+        (xa, xb), (ya, yb) = plot["x_seconds"], plot["y_rmse_levels"]
+        legend = ", ".join(f"{c} = {k}" for k, c in zip(plot["series"], plot["colours"], strict=False))
+        lines += [f"Log-log axes: x = render seconds {xa:.3g} … {xb:.3g}, y = RMSE (8-bit levels) {ya:.3g} … {yb:.3g};"
+                  f" ticks at 1, 2, 5 × 10ⁿ (the longer ones at 10ⁿ). Points: the mean over materials at each sample"
+                  f" count. {legend}.", ""]
+    lines += ["### Error floor: the first sample count within "
+              f"{100 * FLOOR_TOLERANCE:.0f}% (+0.01 level) of the lowest RMSE measured", "",
+              "| engine | mode | material | floor RMSE | reached at samples | seconds | of max samples |",
+              "|---|---|---|---|---|---|---|"]
+    for f in s.get("floors", []):
+        name = f"all ({f['materials']}, mean)" if f["material"] == "all" else f["material"]
+        lines.append(f"| {f['engine']} | {f['mode']} | {name} | {f['floor_rmse']:.2f} | {f['samples']} |"
+                     f" {f['seconds']:.3f} | {f['max_samples']} |")
+    lines += ["", "| material | engine | mode | samples | s | max | RMSE | p99 | specular rel RMSE | figure |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for r in s["images"]:
         if "error" in r:
@@ -495,9 +811,20 @@ def markdown(s: Mapping[str, Any]) -> str:
         lines.append(f"| {r['material']} | {r['engine']} | {r['mode']} | {r['samples']} | {r['seconds']:.3f} |"
                      f" {r['max']:.2f} | {r['rmse']:.2f} | {r['p99']:.2f} | "
                      f"{'' if sr is None else f'{100 * sr:.1f}%'} | {fig} |")
-    lines += ["", "## Extreme cases (NaN / Inf / |value| > 65504 in the beauty pass; error vs model)", "",
-              "| case | engine | mode | NaN | Inf | >half | max | RMSE |", "|---|---|---|---|---|---|---|---|"]
+    lines += ["", "## Extreme cases (NaN / Inf / |value| > 65504 in the beauty pass; 8-bit error vs model)", "",
+              "Source-exact must stay within 2/255 of the model; Blender-lit is approximate by design, and the"
+              " verdict names the engine's limit where one applies.", "",
+              "| case | engine | mode | NaN | Inf | >half | max | RMSE | specular rel RMSE | verdict |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in s["extremes"]:
+        sr = r.get("specular_rel_rmse")
+        value = f"{r['max']:.3g}" if "max" in r else f"beauty max {r.get('beauty_max', float('nan')):.6g}"
         lines.append(f"| {r['case']} | {r['engine']} | {r['mode']} | {r['nan']} | {r['inf']} | {r['over_half']} |"
-                     f" {r.get('max', float('nan')):.2f} | {r.get('rmse', float('nan')):.2f} |")
+                     f" {value} | {r.get('rmse', float('nan')):.3g} | {'' if sr is None else f'{100 * sr:.3g}%'} |"
+                     f" {r.get('verdict', '')} |")
+    if s.get("extremes_cross_engine"):
+        lines += ["", "EEVEE against Cycles, same case and mode (8-bit levels, pixels interior in both):", "",
+                  "| case | mode | max | RMSE | pixels |", "|---|---|---|---|---|"]
+        for r in s["extremes_cross_engine"]:
+            lines.append(f"| {r['case']} | {r['mode']} | {r['max']:.3g} | {r['rmse']:.3g} | {r['pixels']} |")
     return "\n".join(lines) + "\n"

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
 
+from source_phong_addon.core.params import Exponent, SourceMaterial
 from source_phong_addon.harness.compare import BOUND
+
+LOBE = SourceMaterial(path="lobe", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
+                      exponent=Exponent("constant", 16.0), fresnel_ranges=(1.0, 1.0, 1.0))
 
 
 @pytest.mark.render
@@ -30,12 +33,42 @@ def test_quick_report_cycles(tmp_path, samples):
     assert s["cycles/bsdf"]["median"] <= 0.05 and s["cycles/bsdf"]["worst"] <= 0.10
     assert s["cycles/osl"]["worst"] <= 0.02
     assert s["cycles/bsdf"]["median"] < min(s["cycles/sourceio"]["median"], s["cycles/plumber"]["median"])
-    # extreme suite: nothing non-finite in either mode
-    assert summary["extremes"]
+    # extreme suite: nothing non-finite in either mode; Source-exact within 2/255 in every case
+    cases = {r["case"] for r in summary["extremes"]}
+    assert {e.label for e in report.QUICK_EXTREMES} <= cases
     for r in summary["extremes"]:
         assert r["nan"] == 0 and r["inf"] == 0, r
+        assert not r["verdict"].startswith("FAIL"), r
         if r["mode"] == "source" and "max" in r:
-            assert math.isfinite(r["max"])
+            assert r["max"] <= BOUND, r
+            assert r["normal_length_min"] > 0.99, r  # zero-length texels fall back to the vertex normal
+        if r["mode"] == "source" and "beauty_max" in r:
+            assert r["over_half"] == 0 and r["beauty_max"] <= report.HALF_MAX, r  # the half-float guard
+    # error floors per engine and mode, in the summary and the report
+    floors = {(f["engine"], f["mode"]) for f in data["floors"] if f["material"] == "all"}
+    assert floors == {("cycles", "source"), ("cycles", "blender")}
+    assert all(f["samples"] in (1, 4, 16) and f["seconds"] > 0 for f in data["floors"])
+    assert "Error floor" in (tmp_path / "report.md").read_text()
+    assert data["plot"]["x_seconds"][0] < data["plot"]["x_seconds"][1]
+
+
+@pytest.mark.render
+def test_extremes_eevee(tmp_path):
+    """One EEVEE case per hazard of its own: zero-length normals (its Normal Map node returns 0,
+    where Cycles falls back itself) and the half-float beauty (saturates at 65504)."""
+    from source_phong_addon.harness import report
+
+    folder = report.write_extreme_files(tmp_path)
+    case = next(e for e in report.EXTREMES if e.label == "normal map: zero-length texels")
+    rows = report.extreme_suite("eevee", LOBE, folder, resolution=32, cases=[case], bright=(1e5,))
+    for r in rows:
+        assert r["nan"] == 0 and r["inf"] == 0, r
+    exact = next(r for r in rows if r["case"] == case.label and r["mode"] == "source")
+    assert exact["max"] <= BOUND and exact["normal_length_min"] > 0.99, exact
+    bright = {r["mode"]: r for r in rows if r["case"].startswith("light")}
+    assert bright["source"]["beauty_max"] == pytest.approx(report.HALF_MAX) and bright["source"]["over_half"] == 0
+    assert bright["blender"]["beauty_max"] <= report.HALF_MAX  # EEVEE saturates, never Inf
+    assert bright["blender"]["verdict"].startswith("limit: EEVEE")
 
 
 def test_report_cli_usage():

@@ -23,6 +23,10 @@ from .specialise import Specialisation, specialise
 # written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
 GBUFFER_AOVS = ("sp_pos_hi", "sp_pos_lo", "sp_nrm_hi", "sp_nrm_lo", "sp_uv_hi", "sp_uv_lo")
 HI_STEP = 1.0 / 256.0
+# a normal-map texel within this of (0.5, 0.5, 0.5) decodes to no direction (core.model.ZERO_LENGTH / 2)
+ZERO_TEXEL = 0.5e-12
+HALF_MAX = 65504.0  # the largest float16: EEVEE's render buffers
+FLAT_TEXEL = (0.5, 0.5, 1.0)  # the tangent-space vector (0, 0, 1): the interpolated vertex normal
 
 
 def exponent_constant(m: SourceMaterial) -> float:
@@ -132,7 +136,8 @@ def build_material(
 
     out = g.node("ShaderNodeOutputMaterial")
     emit = g.node("ShaderNodeEmission")
-    tree.links.new(node.outputs["Color"], emit.inputs["Color"])
+    # EEVEE's beauty is float16 and saturates at 65504; clamp there so both engines agree
+    g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     emit.inputs["Strength"].default_value = 1.0
     shader = emit.outputs[0]
     if spec.alpha:
@@ -167,7 +172,8 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
     put("Color", tuple(m.color))
     put("Alpha", float(m.alpha))
     put("Blend Tint Over Base", float(m.blend_tint_color_over_base))
-    put("Phong Boost", float(m.boost))
+    # spec §0: without the skin path (e.g. $phong without $bumpmap) the engine draws no specular
+    put("Phong Boost", float(m.boost) if m.phong else 0.0)
     put("Phong Exponent", exponent_constant(m))
     put("Phong Exponent Factor", float(m.exponent.factor))
     put("Fresnel Ranges", tuple(m.fresnel_ranges))
@@ -254,9 +260,14 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
         return g.node("ShaderNodeNewGeometry").outputs["Normal"]
     # Source normal maps are DirectX-style (green = -V in Blender's UV space): flip green for
     # Blender's OpenGL-style tangent frame (spec §8 Q6).
+    # A texel decoding to a zero-length vector (2c - 1 = 0, e.g. a float (0.5, 0.5, 0.5)) has no
+    # direction: the engine's normalize gives NaN, EEVEE's Normal Map node 0 (Cycles falls back
+    # itself). docs/formats.md §6: use the interpolated vertex normal, i.e. feed the flat texel.
     nmap = g.node("ShaderNodeNormalMap", space="TANGENT")
     if is_const(bump_rgb):  # a 1x1 normal map (folded by sampling.bilinear)
         r, gg, b = bump_rgb[:3]
+        if max(abs(r - 0.5), abs(gg - 0.5), abs(b - 0.5)) <= ZERO_TEXEL:
+            r, gg, b = FLAT_TEXEL
         g.feed(nmap.inputs["Color"], (r, 1.0 - gg, b))
         return nmap.outputs["Normal"]
     sep = g.node("ShaderNodeSeparateColor")
@@ -265,7 +276,13 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
     g.links.new(sep.outputs[0], comb.inputs[0])
     g.feed(comb.inputs[1], g.sub(1.0, sep.outputs[1]))
     g.links.new(sep.outputs[2], comb.inputs[2])
-    g.links.new(comb.outputs[0], nmap.inputs["Color"])
+    offset = g.vmath("DISTANCE", comb.outputs[0], (0.5, 0.5, 0.5))
+    valid = g.math("GREATER_THAN", offset, ZERO_TEXEL)
+    texel = g.node("ShaderNodeMix", data_type="VECTOR", clamp_factor=True)
+    g.feed(texel.inputs[0], valid)
+    texel.inputs[4].default_value = FLAT_TEXEL
+    g.links.new(comb.outputs[0], texel.inputs[5])
+    g.links.new(texel.outputs[1], nmap.inputs["Color"])
     return nmap.outputs["Normal"]
 
 

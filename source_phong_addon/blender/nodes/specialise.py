@@ -101,7 +101,7 @@ def specialise(
         tint = "none"
     x, y, z = m.fresnel_ranges
     fresnel = "constant" if (x == y == z and not uber) else "ranges"
-    rim = m.rim.enabled and not fast
+    rim = m.rim.enabled and not fast and m.phong  # spec §0: no skin path, no rim
     rim_mask = rim and m.rim.mask != 0.0 and has_exp
     mask_source = m.mask_source
     mask_input = (mask_source == "base_alpha" and has("base")) or (mask_source == "bump_alpha" and has("bump"))
