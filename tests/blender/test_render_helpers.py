@@ -19,7 +19,8 @@ def emission_sphere(scene, colour=(0.25, 0.5, 1.0)):
     bm.to_mesh(mesh)
     bm.free()
     mat = bpy.data.materials.new("emit")
-    mat.use_nodes = True
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
     nodes = mat.node_tree.nodes
     nodes.clear()
     emit = nodes.new("ShaderNodeEmission")
