@@ -5,8 +5,10 @@
 Evaluates ``core.model.evaluate`` (float64, vectorised, no per-pixel Python) on a random G-buffer
 of N pixels for three materials (constant exponent and no textures; base + bump + per-texel
 exponent through the tangent frame; that plus rim, light warp, phong warp and an envmap cube)
-with 1 and 4 lights, pinned to one thread. Prints, side by side from this run: pixels × lights
-per second, and the marginal rate of one more light ((t4 − t1)/3 per light).
+with 1 and 4 lights, on one core: the BLAS/OpenMP pools are set to one thread before numpy is
+imported and the process is pinned to one CPU (``os.sched_setaffinity``, as ``taskset -c``).
+Prints, side by side from this run: pixels × lights per second, the marginal rate of one more
+light ((t4 − t1)/3 per light) and, per material, the verdict against the 5 M/s target at 4 lights.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import os
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
     os.environ[_var] = "1"  # one core: before numpy is imported
+if hasattr(os, "sched_setaffinity"):  # and one CPU (Linux), so nothing runs beside the thread
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
@@ -81,8 +85,10 @@ def main() -> int:
               Light("directional", (0.5, 0.5, 0.6), direction=(0.0, 0.3, -1.0)),
               Light("point", (1.0, 0.5, 0.2), position=(0.0, 4.0, -1.0), attenuation=(1.0, 0.1, 0.05))]
     cube = rng.uniform(0, 0.3, (6, 3))
-    print(f"core.model.evaluate, {n} pixels, float64, one thread (best of {args.repeat})")
-    print(f"{'material':34s} {'1 light':>12s} {'4 lights':>12s} {'marginal':>12s}   (pixel-light evaluations/s)")
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else "?"
+    print(f"core.model.evaluate, {n} pixels, float64, one thread on CPU {cpus} (best of {args.repeat})")
+    print(f"{'material':34s} {'1 light':>12s} {'4 lights':>12s} {'marginal':>12s}   (pixel-light evaluations/s)"
+          f"   4 lights vs {TARGET / 1e6:.0f} M/s")
     headline = []
     for name, mat, textures, env in materials(rng):
         times = {}
@@ -96,7 +102,8 @@ def main() -> int:
         r1, r4 = n / times[1], 4 * n / times[4]
         marginal = 3 * n / max(times[4] - times[1], 1e-12)
         headline.append(r4)
-        print(f"{name:34s} {r1 / 1e6:10.2f} M {r4 / 1e6:10.2f} M {marginal / 1e6:10.2f} M")
+        verdict = "meets" if r4 >= TARGET else "MISSES"
+        print(f"{name:34s} {r1 / 1e6:10.2f} M {r4 / 1e6:10.2f} M {marginal / 1e6:10.2f} M   {verdict}")
     typical, worst = headline[1], min(headline)
     for label, value in (("typical skin material (base + bump + exponent texture)", typical),
                          ("slowest material (every per-light lookup: light warp, phong warp, rim)", worst)):

@@ -27,6 +27,7 @@ Where the engine is undefined or would produce NaN/Inf, the model makes a docume
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -93,9 +94,28 @@ def exponent_from_texel(r: np.ndarray) -> np.ndarray:
     return 1.0 + 149.0 * np.asarray(r, dtype=np.float64)
 
 
+SQUARING_MAX = 64  # integer exponents up to this are powered by squaring (a few ulp, ~3x faster)
+
+
+def _power_by_squaring(base: np.ndarray, k: int) -> np.ndarray:
+    """base**k for an integer 1 <= k <= SQUARING_MAX by repeated squaring (within ~2 log2(k) ulp of
+    np.power, e.g. the default rim exponent 4 is two multiplications)."""
+    result = None
+    square = base
+    while True:
+        if k & 1:
+            result = square.copy() if result is None else np.multiply(result, square, out=result)
+        k >>= 1
+        if not k:
+            return result
+        square = square * square
+
+
 def phong_pow(base: np.ndarray, k: np.ndarray | float) -> np.ndarray:
     """HLSL pow(base, k) for base in [0, 1] with the model's choices where it is undefined:
     pow(0, 0) = 1, pow(0, k < 0) = 0, results capped at FLT_MAX (module docstring)."""
+    if np.ndim(k) == 0 and 1.0 <= k <= SQUARING_MAX and float(k).is_integer():
+        return _power_by_squaring(np.asarray(base, dtype=np.float64), int(k))
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         s = np.power(base, k)
     if np.ndim(k) == 0:
@@ -386,8 +406,10 @@ class _Sampler:
         return ya, yb, fy
 
     def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
-                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-        """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``."""
+                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 offset: np.ndarray | int = 0) -> np.ndarray:
+        """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``;
+        ``offset`` (table rows) picks an image among several stacked in one table (cube faces)."""
         if self.constant is not None:
             return np.broadcast_to(self.constant[:, None], (self.channels, np.shape(u)[0]))
         # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
@@ -403,6 +425,7 @@ class _Sampler:
             xj = self._wrap(xi, self.w, False)
         if rows is None and self.h > 1:
             rows = self.rows(v)
+        xj = xj + offset
         if rows is None:  # a 1-row strip (light warps): one gather
             return self._texel_lerp(xj, fx)
         ya, yb, fy = rows
@@ -473,6 +496,13 @@ def _cube_samplers(cube: Sequence[np.ndarray] | _PreparedCube) -> _PreparedCube:
 class _PreparedCube:
     def __init__(self, samplers: list[_Sampler]) -> None:
         self.samplers = samplers
+        # Faces of one size share one table (face i at rows i * face_rows): one lookup for all.
+        first = samplers[0]
+        self.stacked: _Sampler | None = None
+        self.face_rows = first.h * first.row_w
+        if first.constant is None and all(s.h == first.h and s.w == first.w for s in samplers):
+            self.stacked = copy.copy(first)
+            self.stacked.table = np.concatenate([s.table for s in samplers])
 
     def __call__(self, i: int) -> _Sampler:
         return self.samplers[i]
@@ -491,6 +521,8 @@ def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> n
         return np.nan_to_num(rgb[..., :3], nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX).T
     face_sampler = _cube_samplers(cube)
     face, u, v = cube_face_coordinates(x, y, z)
+    if face_sampler.stacked is not None:
+        return face_sampler.stacked(u, 1.0 - v, offset=face * face_sampler.face_rows).astype(np.float64)
     out = np.zeros((3, x.shape[0]))
     for i in range(6):
         sel = np.nonzero(face == i)[0]
@@ -630,8 +662,9 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
     Rm = np.zeros((3, n)) if c.rim_on else None
     lightwarp = tex.get("lightwarp") if "lightwarp" in has else None
     phongwarp = tex.get("phongwarp") if ("phongwarp" in has and c.skin) else None
-    lightwarp_v = np.full(n, LIGHTWARP_V) if lightwarp is not None and lightwarp.h > 1 else None
-    warp_v = 1.0 - F if phongwarp is not None else None
+    # The warps' v does not depend on the light: their row lookups are made once per block.
+    lightwarp_rows = lightwarp.rows(np.full(n, LIGHTWARP_V)) if lightwarp is not None else None
+    warp_rows = phongwarp.rows(1.0 - F) if phongwarp is not None else None  # D3D v = F, Blender v = 1 - F
     k_plain = bool(np.all(k >= 0.0))  # pow needs none of the documented special cases
     for light in lights:
         lx, ly, lz, att = light_vectors(light, g["px"], g["py"], g["pz"])
@@ -642,7 +675,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
         else:  # spec §6 $phongdisablehalflambert (later branches): saturate(N·L)
             h = np.clip(ndl, 0.0, 1.0)
         if lightwarp is not None:  # spec §2.4: 2 * lightwarp(h).rgb, h unsquared, local lights only
-            warp = lightwarp(h, lightwarp_v)
+            warp = lightwarp(h, rows=lightwarp_rows)
             D += col * (att * 2.0) * warp
         else:
             D += col * (att * (h * h if c.half_lambert else h))
@@ -650,9 +683,9 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
             continue
         lr = np.clip(rx * lx + ry * ly + rz * lz, 0.0, 1.0)
         nl_att = np.clip(ndl, 0.0, 1.0) * att
-        s = np.power(lr, k) if k_plain else phong_pow(lr, k)
+        s = np.power(lr, k) if k_plain and np.ndim(k) else phong_pow(lr, k)
         if phongwarp is not None:  # spec §2.7: s * phongwarp(u = s, v = F).rgb
-            pw = phongwarp(s, warp_v)  # D3D v = F, Blender v = 1 - F
+            pw = phongwarp(s, rows=warp_rows)
             S += col * (s * nl_att) * pw
         else:
             S += col * (s * nl_att)
