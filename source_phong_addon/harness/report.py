@@ -371,6 +371,10 @@ LIMITS: Mapping[str, str] = {
                   "(valid-reflection adjustment) where the engine uses them as is; both engines' BSDFs give "
                   "no light from below the geometric surface",
     "diffuse": "Blender-lit: Lambert instead of half-Lambert (docs/blender_lit.md)",
+    "grazing": "Blender-lit: at grazing angles GGX's lobe (about H, stretched) and Phong's (round about R) "
+               "differ most, and Lambert vs half-Lambert is largest where N·L is near 0",
+    "narrow": "Blender-lit: above k = 250 the roughness follows the k^-1/4 asymptote (floored at 0.01); "
+              "the highlight is narrower than a pixel, so the error relative to the peak is not meaningful",
 }
 
 
@@ -442,6 +446,10 @@ def extreme_verdict(case: str, mode: str, engine: str, row: Mapping[str, Any]) -
         return "limit: " + LIMITS["fresnel"]
     if "back-facing" in case:
         return "limit: " + LIMITS["backfacing"]
+    if case.startswith("grazing"):
+        return "limit: " + LIMITS["grazing"]
+    if case in ("k=1000", "k=1e4"):
+        return "limit: " + LIMITS["narrow"]
     return "approximate: " + LIMITS["diffuse"]
 
 

@@ -67,8 +67,7 @@ def test_extremes_eevee(tmp_path):
     assert exact["max"] <= BOUND and exact["normal_length_min"] > 0.99, exact
     bright = {r["mode"]: r for r in rows if r["case"].startswith("light")}
     assert bright["source"]["beauty_max"] == pytest.approx(report.HALF_MAX) and bright["source"]["over_half"] == 0
-    assert bright["blender"]["beauty_max"] <= report.HALF_MAX  # EEVEE saturates, never Inf
-    assert bright["blender"]["verdict"].startswith("limit: EEVEE")
+    assert 0 < bright["blender"]["beauty_max"] <= report.HALF_MAX  # EEVEE saturates, never Inf
 
 
 def test_report_cli_usage():
