@@ -1,9 +1,10 @@
 """Node compiler benchmark: ratios measured side by side in one run (issue 5).
 
-    .venv-5.0/bin/python benchmarks/bench_nodes.py [--resolution 96] [--samples 16] [--no-eevee]
+    .venv-5.0/bin/python benchmarks/bench_nodes.py [--resolution 96] [--repeats 5] [--no-eevee]
 
-1. Cycles time per sample, Source Phong (Source-exact) vs a Principled BSDF material with the same
-   textures on the same scene (target <= 0.5x).
+1. Cycles time per sample, Source Phong (Source-exact, built for Cycles) vs a Principled BSDF
+   material with the same textures on the same scene and Cycles settings (target <= 0.5x); also the
+   exact 4-tap build (what EEVEE needs) and a constant Emission (the floor of any material).
 2. EEVEE shader compile time (first render minus a re-render), Source Phong vs Principled
    (target <= 1.0x) and specialised vs uber group.
 3. Node count of the specialised vs the uber group.
@@ -60,19 +61,43 @@ def _principled(tex):
     return make
 
 
-def _source(m, tex, uber=False, exact=True):
+def _source(m, tex, uber=False, exact=True, engine=None):
     def make(canon):
         from source_phong_addon.blender.nodes import build_material, sampling
 
         sampling.EXACT = exact
         try:
-            return build_material(m, tex, lights=canon.lights, ambient=canon.ambient, uber=uber)
+            return build_material(m, tex, lights=canon.lights, ambient=canon.ambient, uber=uber, engine=engine)
         finally:
             sampling.EXACT = True
     return make
 
 
+def _emission(canon):
+    """The floor: a constant Emission (what every camera ray costs before any shading)."""
+    import bpy
+
+    mat = bpy.data.materials.new("emission floor")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    nt.links.new(nt.nodes.new("ShaderNodeEmission").outputs[0], nt.nodes.new("ShaderNodeOutputMaterial").inputs[0])
+    mat.cycles.emission_sampling = "NONE"
+    return mat
+
+
+# Cycles settings for the per-sample comparison, the same for every material: the render
+# harness's comparison settings (CPU, adaptive sampling and denoising off, fixed seed, pixel-centre
+# filter), with the light transport a user renders a Principled material with: Blender's defaults
+# for the bounce limits, light tree and caustics (configure() sets max_bounces = 0 for our
+# emission-only material, which would not be the same scene for the Principled one).
+CYCLES_DEFAULTS = ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
+                   "transparent_max_bounces", "use_light_tree", "caustics_reflective", "caustics_refractive")
+
+
 def _time_render(engine, resolution, samples):
+    """(wall, process CPU) seconds of one render. CPU time (all render threads) is what the
+    comparison uses: this machine is shared, and wall time swings with other jobs."""
     import bpy
 
     from source_phong_addon.harness.render import configure
@@ -80,25 +105,49 @@ def _time_render(engine, resolution, samples):
     scene = bpy.context.scene
     configure(scene, engine, samples, resolution)
     if engine == "cycles":
-        scene.cycles.max_bounces = 4  # the Principled material needs real light transport
-    t = time.perf_counter()
+        props = scene.cycles.bl_rna.properties
+        for name in CYCLES_DEFAULTS:
+            if name in props:
+                setattr(scene.cycles, name, props[name].default)
+    t, c = time.perf_counter(), time.process_time()
     bpy.ops.render.render()
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
-def cycles_per_sample(factory, resolution, low=4, high=36, repeats=3):
-    """Seconds per sample: (t(high) - t(low)) / (high - low), so scene sync and output cancel."""
-    _scene(factory)
-    _time_render("cycles", resolution, 1)  # warm-up (scene sync, kernels)
-    t_low = min(_time_render("cycles", resolution, low) for _ in range(repeats))
-    t_high = min(_time_render("cycles", resolution, high) for _ in range(repeats))
-    return max(t_high - t_low, 1e-9) / (high - low)
+def cycles_settings() -> str:
+    import bpy
+
+    c = bpy.context.scene.cycles
+    return (f"CPU {bpy.context.scene.render.threads} threads, adaptive sampling {c.use_adaptive_sampling},"
+            f" denoise {c.use_denoising}, max bounces {c.max_bounces} (diffuse {c.diffuse_bounces}, glossy"
+            f" {c.glossy_bounces}, transparent {c.transparent_max_bounces}), light tree"
+            f" {getattr(c, 'use_light_tree', '-')}, filter width {c.filter_width}")
 
 
-def cycles_ratio(m, tex, resolution, samples):
-    factories = {"principled": _principled(tex), "source": _source(m, tex),
-                 "source, engine filtering": _source(m, tex, exact=False)}
-    return {label: cycles_per_sample(f, resolution, high=max(samples, 8)) for label, f in factories.items()}
+def cycles_per_sample(factories, resolution, low=16, high=144, repeats=5):
+    """Seconds per sample of each material on one canonical scene (the same object, camera, lights
+    and world; only the object's material is swapped): the slope (t(high) - t(low)) / (high - low),
+    so scene sync, shader compile, kernel load and output cancel. Materials are interleaved in
+    every repeat (the machine's load drifts); the median of the repeats, CPU and wall time."""
+    canon, _ = _scene(_emission)
+    mats = {label: f(canon) for label, f in factories.items()}
+    slopes: dict[str, list[tuple[float, float]]] = {label: [] for label in mats}
+    for _ in range(repeats):
+        for label, mat in mats.items():
+            canon.obj.data.materials[0] = mat
+            _time_render("cycles", resolution, 1)  # shader compile for this material
+            w0, c0 = _time_render("cycles", resolution, low)
+            w1, c1 = _time_render("cycles", resolution, high)
+            slopes[label].append(((w1 - w0) / (high - low), (c1 - c0) / (high - low)))
+    settings = cycles_settings()
+    return {label: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
+            for label, v in slopes.items()}, settings
+
+
+def cycles_ratio(m, tex, resolution, repeats=5):
+    factories = {"principled": _principled(tex), "source": _source(m, tex, engine="cycles"),
+                 "source, 4-tap": _source(m, tex), "emission": _emission}
+    return cycles_per_sample(factories, resolution, repeats=repeats)
 
 
 EEVEE_ONE = """
@@ -109,8 +158,8 @@ from harness.test_render import textured_material
 m, tex = textured_material()
 f = {{"principled": b._principled(tex), "source": b._source(m, tex), "uber": b._source(m, tex, uber=True)}}[{label!r}]
 b._scene(f)
-first = b._time_render("eevee", {res}, 1)
-again = min(b._time_render("eevee", {res}, 1) for _ in range(2))
+first = b._time_render("eevee", {res}, 1)[0]
+again = min(b._time_render("eevee", {res}, 1)[0] for _ in range(2))
 print("EEVEE", first, again)
 """
 
@@ -164,7 +213,7 @@ def build_times(limit=60):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=96)
-    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-eevee", action="store_true")
     args = parser.parse_args()
     import bpy
@@ -174,11 +223,15 @@ def main() -> None:
 
     m, tex = textured_material()
     print(f"bpy {bpy.app.version_string}; scene sphere {args.resolution}px, 3 lights")
-    cyc = cycles_ratio(m, tex, args.resolution, args.samples)
+    cyc, settings = cycles_ratio(m, tex, args.resolution, args.repeats)
     p = cyc["principled"]
-    print(f"Cycles time/sample ({args.resolution}px): principled {p * 1e3:.3f} ms; source {cyc['source'] * 1e3:.3f} ms,"
-          f" ratio {cyc['source'] / p:.3f} (target <= 0.5); with the engines' own Linear filtering"
-          f" {cyc['source, engine filtering'] * 1e3:.3f} ms, ratio {cyc['source, engine filtering'] / p:.3f}")
+    print(f"Cycles ({settings}); time per sample, slope 16 -> 144 samples, median of {args.repeats}:")
+    for label, (wall, cpu) in cyc.items():
+        print(f"  {label:14s} CPU {cpu * 1e3:6.3f} ms (ratio {cpu / p[1]:.3f}), wall {wall * 1e3:6.3f} ms"
+              f" (ratio {wall / p[0]:.3f})")
+    print(f"Cycles source / principled: {cyc['source'][1] / p[1]:.3f} CPU, {cyc['source'][0] / p[0]:.3f} wall"
+          " (target <= 0.5); a constant Emission alone is"
+          f" {cyc['emission'][1] / p[1]:.3f}")
     kinds = ("point", "sun", "spot")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     special = build_group(specialise(m, kinds), bpy)

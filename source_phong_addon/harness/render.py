@@ -117,7 +117,9 @@ def render_material(
     scene = bpy.context.scene
     canon = build_scene(scene_name, scene, n_lights=n_lights)
     if mode == "source":
-        mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, gbuffer=True, uber=uber)
+        # configure() renders Cycles on the CPU, whose Linear filtering is the exact bilinear
+        mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, gbuffer=True,
+                             uber=uber, engine=engine)
     elif mode == "blender":
         from ..blender.nodes.blender_lit import build_blender_lit
 

@@ -173,14 +173,29 @@ class Graph:
             return self.vscale(b, a)
         if self.is_scalar(b) and not self.is_scalar(a):
             return self.vscale(a, b)
-        return self.vmath("MULTIPLY", a, b)
+        if is_const(a) and is_const(b):
+            return self.vmath("MULTIPLY", a, b)
+        # 0 + f (b - 0) per channel: a Mix node costs Cycles' SVM about a quarter of a Vector Math node
+        n = self.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)
+        self.feed(n.inputs[1], _vec(a))
+        self.feed(n.inputs[4], (0.0, 0.0, 0.0))
+        self.feed(n.inputs[5], _vec(b))
+        return n.outputs[1]
 
     def vscale(self, v: Value, s: Value) -> Value:
+        """v * s as a Mix from black (t = s, unclamped): exact, and ~4x cheaper than a Vector Math
+        SCALE in Cycles' SVM (benchmarks/bench_nodes.py)."""
         if is_const(s) and s == 1.0:
             return v
         if is_const(s) and s == 0.0:
             return (0.0, 0.0, 0.0)
-        return self.vmath("SCALE", v, scale=s)
+        if is_const(v) and is_const(s):
+            return _fold_vector("SCALE", _vec(v), (0.0, 0.0, 0.0), float(s))
+        n = self.node("ShaderNodeMix", data_type="VECTOR", clamp_factor=False)
+        self.feed(n.inputs[0], s)
+        self.feed(n.inputs[4], (0.0, 0.0, 0.0))
+        self.feed(n.inputs[5], _vec(v))
+        return n.outputs[1]
 
     def dot(self, a: Value, b: Value) -> Value:
         return self.vmath("DOT_PRODUCT", a, b)

@@ -264,7 +264,7 @@ class _ShaderBody:
             return color, L  # att = 1 for directional lights
         to_light = g.vmath("SUBTRACT", self.input(f"Light {i} Position"), P)
         d = g.vmath("LENGTH", to_light)
-        L = g.vmath("NORMALIZE", to_light)
+        L = g.vscale(to_light, g.math("DIVIDE", 1.0, d))  # normalize by the d we have (0 at d = 0, as NORMALIZE)
         a0, a1, a2 = g.separate(self.input(f"Light {i} Attenuation"))
         att = g.math("DIVIDE", 1.0, g.madd(g.madd(a2, d, a1), d, a0))  # 1 / (a0 + a1 d + a2 d²), Horner
         if kind == "spot":

@@ -51,13 +51,18 @@ def build_material(
     gbuffer: bool = False,
     uber: bool = False,
     name: str | None = None,
+    engine: str | None = None,
 ) -> Any:
     """A new Blender material in Source-exact mode.
 
     ``lights``: Blender light objects bound by drivers to the light slots (at most 4);
     ``light_kinds`` instead gives slot kinds without binding (e.g. for snapshots).
     ``ambient``: the 6-colour ambient cube (default black). ``gbuffer`` adds the AOVs the
-    render harness reads. ``uber`` uses the full group (for comparison).
+    render harness reads. ``uber`` uses the full group (for comparison). ``engine="cycles"``
+    builds for Cycles on the CPU, whose own Linear filtering is the model's float bilinear
+    (texel centres, REPEAT/EXTEND), so the base/bump/exponent lookups are one image node each
+    instead of the 4-tap bilinear (sampling.py) that EEVEE needs; None (default) or "eevee"
+    builds the exact 4-tap lookups, right in every engine and device.
     """
     import bpy
 
@@ -94,7 +99,8 @@ def build_material(
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
     needed = {"base": True, "bump": not (material.fastpath or material.basemap_alpha_phong_mask)
               or material.mask_source == "bump_alpha", "exponent": spec.exponent_map}
-    sampled = {role: _image_lookup(g, tex[role], uv) for role in ("base", "bump", "exponent")
+    native = engine == "cycles"
+    sampled = {role: _image_lookup(g, tex[role], uv, native) for role in ("base", "bump", "exponent")
                if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
     if "base" in sampled and tex["base"].colour_space == "sRGB":
@@ -219,18 +225,18 @@ def _srgb_group() -> Any:
     import bpy
 
     group = bpy.data.node_groups.get(SRGB_GROUP)
-    if group is not None and group.get("source_phong_version") == 2:
+    if group is not None and group.get("source_phong_version") == 3:
         return group
     if group is None:
         group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
         group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
         group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
     group.nodes.clear()
-    group["source_phong_version"] = 2
+    group["source_phong_version"] = 3
     sg = Graph(group)
     inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
     c = inp.outputs[0]
-    low = sg.vmath("SCALE", c, scale=1.0 / 12.92)
+    low = sg.vscale(c, 1.0 / 12.92)  # a Mix node: cheaper than Vector Math in Cycles' SVM
     shifted = sg.node("ShaderNodeVectorMath", operation="MULTIPLY_ADD")
     sg.links.new(c, shifted.inputs[0])
     shifted.inputs[1].default_value = (1.0 / 1.055,) * 3
@@ -248,10 +254,12 @@ def _srgb_group() -> Any:
     return group
 
 
-def _image_lookup(g: Graph, texture: Texture, uv: Any) -> tuple[Any, Any]:
-    """Exact bilinear (sampling.py) of the texture's image at the mesh UV."""
+def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> tuple[Any, Any]:
+    """Exact bilinear (sampling.py) of the texture's image at the mesh UV; ``native``: Cycles' own
+    Linear lookup where it is the same filter (CPU float bilinear, one extension for both axes)."""
     image = images_mod.texture_image(texture)
-    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t)
+    exact = not (native and texture.clamp_s == texture.clamp_t)
+    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact)
 
 
 def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
