@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from ..harness.materials import load
 
     quick = bool(args.quick)
-    limit = args.materials if args.materials is not None else (4 if quick else 40)
+    limit = args.materials if args.materials is not None else (4 if quick else 6)  # ~10 min full on 2 cores
     if limit < 0:
         raise cli.UsageError("--materials must be >= 0")
     paths: list[Path] = []
