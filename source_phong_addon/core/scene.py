@@ -462,8 +462,9 @@ def analytic_sphere(width: int = 64, height: int = 64, radius: float = 1.0, dist
     """A ray-cast sphere at the origin seen from (0, -distance, 0) looking +Y, Z up (Source axes).
 
     Every vector is exact: position, normal = vertex normal, lat-long UV (u = atan2(y, x)/2pi + 0.5,
-    v = 0.5 + asin(n.z)/pi), tangent d/du = (-sin phi, cos phi, 0), binormal sign +1 (so
-    cross(N, S) points up, toward +v). ``fov`` spans the larger image side. Pixel centres.
+    v = 0.5 + asin(n.z)/pi), tangent d/du = (-sin phi, cos phi, 0), binormal sign -1: the
+    engine's binormal cross(N, S)·w points toward D3D +v, i.e. down (docs/formats.md §5).
+    ``fov`` spans the larger image side. Pixel centres.
     """
     aspect = width / height
     t = math.tan(fov / 2.0)
@@ -484,7 +485,7 @@ def analytic_sphere(width: int = 64, height: int = 64, radius: float = 1.0, dist
     uv = np.stack([phi / (2 * math.pi) + 0.5, 0.5 + np.arcsin(np.clip(n[..., 2], -1, 1)) / math.pi], axis=-1)
     tangent = np.stack([-np.sin(phi), np.cos(phi), np.zeros_like(phi)], axis=-1)
     gb = GBuffer(position=p, uv=uv, normal=n, vertex_normal=n, tangent=tangent,
-                 binormal_sign=np.ones(hit.shape), coverage=hit.astype(np.float64))
+                 binormal_sign=-np.ones(hit.shape), coverage=hit.astype(np.float64))
     s = math.sqrt(0.5)
     camera = Camera(position=tuple(eye), rotation=(s, s, 0.0, 0.0), projection="perspective", fov=fov)
     return gb, camera
