@@ -188,6 +188,20 @@ def frame_texture(tex: Texture, k: int) -> Texture:
     )
 
 
+def _frame_pick(g: Graph, sel: Any, k: int) -> Any:
+    """1 where the selected frame ``sel`` (an integer) is ``k``, else 0: one node per frame and
+    material, shared by every lookup (the four taps of a bilinear) of that texture."""
+    cache = g.__dict__.setdefault("_frame_picks", {})
+    key = (sel.node.name, sel.identifier, k)
+    if key not in cache:
+        pick = g.node("ShaderNodeMath", operation="COMPARE")
+        g.tree.links.new(sel, pick.inputs[0])
+        pick.inputs[1].default_value = float(k)
+        pick.inputs[2].default_value = 0.5  # |sel - k| <= 0.5
+        cache[key] = pick.outputs[0]
+    return cache[key]
+
+
 def _frame_chain(g: Graph, img: Any, tex: Texture, sel: Any) -> None:
     """Replace ``img``'s outputs by "frame ``sel`` of ``tex``" (exact 0/1 lerps)."""
     tree = g.tree
@@ -200,11 +214,8 @@ def _frame_chain(g: Graph, img: Any, tex: Texture, sel: Any) -> None:
         node.extension = img.extension
         if vec is not None:
             tree.links.new(vec, node.inputs["Vector"])
-        pick = g.node("ShaderNodeMath", operation="COMPARE")
-        tree.links.new(sel, pick.inputs[0])
-        pick.inputs[1].default_value = float(k)
-        pick.inputs[2].default_value = 0.5  # |sel - k| <= 0.5: sel is an integer
-        color = g.vlerp(color, node.outputs["Color"], pick.outputs[0])
-        alpha = g.lerp(alpha, node.outputs["Alpha"], pick.outputs[0])
+        pick = _frame_pick(g, sel, k)
+        color = g.vlerp(color, node.outputs["Color"], pick)
+        alpha = g.lerp(alpha, node.outputs["Alpha"], pick)
     for name, to in old:
         tree.links.new(color if name == "Color" else alpha, to)

@@ -7,6 +7,7 @@ computed here is what the viewport shows, for a few milliseconds instead of a re
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,10 +27,25 @@ _SIDE = (0.05, 0.05, 0.06)
 PREVIEW_AMBIENT = AmbientCube((_SIDE, _SIDE, _SIDE, _SIDE, (0.12, 0.13, 0.16), (0.03, 0.03, 0.03)))  # +Z sky
 
 
+def thumbnail(texture: Texture, limit: int = 128) -> Texture:
+    """Every n-th texel up to ``limit`` per side: a preview needs no more, and the model's lookup
+    tables are built per texel."""
+    h, w = texture.pixels.shape[1:3]
+    step = max(1, -(-max(h, w) // limit))
+    if step == 1:
+        return texture
+    small = np.ascontiguousarray(texture.pixels[:1, ::step, ::step])
+    faces = texture.cube_faces
+    if faces is not None:
+        faces = np.ascontiguousarray(faces[:1, :, ::step, ::step])
+    return replace(texture, pixels=small, cube_faces=faces)
+
+
 def model_preview(material: SourceMaterial, textures: Mapping[str, Texture], size: int = 64) -> np.ndarray:
     """sRGB-encoded RGBA float32 (size, size, 4), row 0 at the BOTTOM (Blender's image order)."""
     gbuffer, camera = analytic_sphere(size, size)
-    result = evaluate(material, textures, gbuffer, camera.position, PREVIEW_LIGHTS, PREVIEW_AMBIENT)
+    small = {role: thumbnail(t) for role, t in textures.items()}
+    result = evaluate(material, small, gbuffer, camera.position, PREVIEW_LIGHTS, PREVIEW_AMBIENT)
     coverage = gbuffer.coverage > 0.5
     rgb = linear_to_srgb(np.clip(result.rgb, 0.0, 1.0))
     rgba = np.zeros((size, size, 4), dtype=np.float32)
