@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -48,64 +49,35 @@ def empty_scene():
     yield bpy.context.scene
 
 
-def eevee_engine_id() -> str:
-    """EEVEE's engine id: BLENDER_EEVEE_NEXT in 4.2-4.5, BLENDER_EEVEE again from 5.0."""
-    import bpy
-
-    items = bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items.keys()
-    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in items else "BLENDER_EEVEE"
-
-
 def _render(scene, engine: str, size: int, samples: int):
-    """Render ``scene`` at size×size with comparison settings (blender_headless.md) and
-    return the Combined pass as a float32 (size, size, 4) array, row 0 at the bottom."""
-    import bpy
-    import numpy as np
-
-    scene.render.engine = engine
-    scene.render.resolution_x = scene.render.resolution_y = size
-    scene.render.resolution_percentage = 100
-    scene.render.film_transparent = True
-    scene.render.dither_intensity = 0.0
-    scene.view_settings.view_transform = "Standard"
-    scene.view_settings.look = "None"
-    if engine == "CYCLES":
-        scene.cycles.device = "CPU"
-        scene.cycles.samples = samples
-        scene.cycles.use_adaptive_sampling = False
-        scene.cycles.use_denoising = False
-        scene.cycles.filter_width = 0.01
-        scene.cycles.seed = 0
-    else:
-        scene.eevee.taa_render_samples = samples
-    bpy.ops.render.render()
-    result = bpy.data.images["Render Result"]
-    # The Render Result image only exposes pixels through a viewer copy; save and reload it.
+    """Render ``scene`` at size×size with the harness's comparison settings (harness.render.configure,
+    blender_headless.md) and return the Combined pass as float32 (size, size, 4), row 0 at the top."""
     import tempfile
 
+    import bpy
+
+    from source_phong_addon.core.scene import read_exr
+    from source_phong_addon.harness.render import configure
+
+    configure(scene, engine, samples, size)
     with tempfile.TemporaryDirectory() as tmp:
-        path = f"{tmp}/render.exr"
-        scene.render.image_settings.file_format = "OPEN_EXR"
-        scene.render.image_settings.color_depth = "32"
-        result.save_render(path, scene=scene)
-        img = bpy.data.images.load(path)
-        px = np.empty(img.size[0] * img.size[1] * 4, dtype=np.float32)
-        img.pixels.foreach_get(px)
-        shape = (img.size[1], img.size[0], 4)
-        bpy.data.images.remove(img)
-    return px.reshape(shape)
+        scene.render.filepath = f"{tmp}/render.exr"
+        bpy.ops.render.render(write_still=True)
+        channels = read_exr(f"{tmp}/render.exr")
+    names = [f"ViewLayer.Combined.{c}" for c in "RGBA"]
+    return np.stack([channels[n] for n in names], axis=-1).astype(np.float32)
 
 
 @pytest.fixture
 def render_cycles():
     """render_cycles(scene, size=32, samples=1) -> float32 (size, size, 4) Combined pass."""
-    return lambda scene, size=32, samples=1: _render(scene, "CYCLES", size, samples)
+    return lambda scene, size=32, samples=1: _render(scene, "cycles", size, samples)
 
 
 @pytest.fixture
 def render_eevee():
     """render_eevee(scene, size=32, samples=1) -> float32 (size, size, 4); keep them few and small."""
-    return lambda scene, size=32, samples=1: _render(scene, eevee_engine_id(), size, samples)
+    return lambda scene, size=32, samples=1: _render(scene, "eevee", size, samples)
 
 
 def bpy_crashes_at_exit() -> bool:
