@@ -1,7 +1,9 @@
 """core ``Texture`` -> Blender image, without per-texel Python.
 
-Images are float buffers filled with one ``foreach_set`` from the decoded numpy array, holding
-the texels exactly as stored (full precision; no half floats on the GPU). Blender never
+Images are filled with one ``foreach_set`` from the decoded numpy array, holding the texels
+exactly as stored: textures decoded from an 8-bit-per-channel VTF format (every value is k/255)
+become byte buffers, which both engines read back as exactly k/255 and which pack 4x smaller
+(PNG); everything else is a full-precision float buffer (no half floats on the GPU). Blender never
 converts an in-memory float buffer's colour space, and it would do so in a different order in
 each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes
 after the bilinear lookup, exactly as core.model does (material.py, ``srgb_decode``): every
@@ -41,7 +43,7 @@ def texture_image(texture: Texture, frame: int = 0) -> Any:
         if candidate is not None and candidate.get(KEY) == key:
             return candidate
     w, h = texture.size
-    img = bpy.data.images.new(name, width=w, height=h, alpha=True, float_buffer=True)
+    img = bpy.data.images.new(name, width=w, height=h, alpha=True, float_buffer=not is_8bit(texture))
     img.colorspace_settings.name = "Non-Color"  # values as stored; decode in nodes (see above)
     img["source_phong_colour_space"] = texture.colour_space
     img.alpha_mode = "CHANNEL_PACKED"
@@ -53,6 +55,19 @@ def texture_image(texture: Texture, frame: int = 0) -> Any:
     img.update()
     img[KEY] = key
     return img
+
+
+# VTF formats whose decoded texels are all k/255 (the 4-6 bit ones expand to 8 bits).
+EIGHT_BIT_FORMATS = frozenset({
+    "DXT1", "DXT1_ONEBITALPHA", "DXT3", "DXT5", "RGBA8888", "ABGR8888", "RGB888", "BGR888", "RGB565",
+    "BGR565", "I8", "IA88", "A8", "ARGB8888", "BGRA8888", "BGRX8888", "BGRA4444", "BGRX5551", "BGRA5551",
+    "RGB888_BLUESCREEN", "BGR888_BLUESCREEN", "UV88", "UVWQ8888", "UVLX8888", "ATI1N", "ATI2N",
+})
+
+
+def is_8bit(texture: Texture) -> bool:
+    """A byte buffer holds this texture exactly (its VTF format has 8 bits per channel or fewer)."""
+    return texture.format.upper() in EIGHT_BIT_FORMATS and not texture.stand_in
 
 
 def _images_by_key(bpy: Any, key: str) -> list[Any]:

@@ -259,3 +259,22 @@ def test_operator_assigns_and_uses_the_requested_mode(addon, empty_scene):
     res = bpy.ops.import_scene.source_phong_vmt(filepath=str(SAMPLES[0]), assign=True, mode="BLENDER")
     assert res == {"FINISHED"}
     assert obj.active_material is not None and obj.active_material["source_phong_mode"] == "BLENDER"
+
+
+def test_8bit_textures_are_byte_images_and_others_float(addon, empty_scene):
+    import numpy as np
+
+    from source_phong_addon.blender.images import texture_image
+    from source_phong_addon.core.texture import Texture
+
+    bpy = addon
+    import_vmt_result = bpy.ops.import_scene.source_phong_vmt(filepath=str(SAMPLE_DIR / "constant_exponent.vmt"))
+    assert import_vmt_result == {"FINISHED"}
+    base = next(im for im in bpy.data.images if im.name.endswith("base_checker"))
+    assert not base.is_float  # BGR888: a byte buffer holds k/255 exactly, and packs 4x smaller
+    px = np.linspace(0.0, 2.0, 2 * 2 * 4, dtype=np.float32).reshape(1, 2, 2, 4)  # HDR values
+    hdr = texture_image(Texture("t/hdr", "base", "raw", px, source_file="t/hdr", format="RGBA16161616F"))
+    assert hdr.is_float
+    back = np.empty(16, dtype=np.float32)
+    hdr.pixels.foreach_get(back)
+    assert np.allclose(np.sort(back), np.sort(px.ravel()))
