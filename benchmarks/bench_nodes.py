@@ -187,7 +187,7 @@ def build_times(limit=60):
     import bpy
 
     from source_phong_addon.blender.nodes import build_material
-    from source_phong_addon.harness.materials import load
+    from source_phong_addon.core.ingest import load
 
     loaded = []
     for vmt in sorted(CORPUS.rglob("*.vmt"))[: limit * 3]:

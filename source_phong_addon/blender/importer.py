@@ -15,8 +15,8 @@ from typing import Any
 
 import bpy
 
+from ..core.ingest import load
 from ..core.params import SourceMaterial
-from ..harness.materials import load
 from .lights import scene_lights, world_ambient
 from .nodes.material import build_material
 from .preferences import addon_preferences

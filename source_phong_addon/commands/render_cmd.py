@@ -47,8 +47,8 @@ def check(args: argparse.Namespace) -> None:
 
 
 def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:
+    from ..core.ingest import load
     from ..harness.compare import compare_render
-    from ..harness.materials import load
     from ..harness.render import render_material
 
     material, textures, warnings = load(vmt, roots=args.root, game=args.game, profile=args.profile)

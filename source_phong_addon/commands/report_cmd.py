@@ -42,8 +42,8 @@ def _phong_vmts(folder: Path) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..core.ingest import load
     from ..harness import report
-    from ..harness.materials import load
 
     quick = bool(args.quick)
     limit = args.materials if args.materials is not None else (4 if quick else 6)  # ~10 min full on 2 cores

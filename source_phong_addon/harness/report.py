@@ -417,7 +417,7 @@ def write_extreme_files(root: Path) -> Path:
 
 def extreme_materials(base: SourceMaterial, cases: Sequence[Extreme], folder: Path
                       ) -> list[tuple[Extreme, SourceMaterial, dict[str, Texture]]]:
-    from .materials import load
+    from ..core.ingest import load
 
     out = []
     for case in cases:

@@ -254,8 +254,8 @@ def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
 
 
 def test_envmap_cube_atlas_and_scale(empty_scene):
+    from source_phong_addon.core.ingest import load
     from source_phong_addon.core.resolve import read_material
-    from source_phong_addon.harness.materials import load
 
     m, tex, _ = load(SAMPLE_DIR / "envmap.vmt")
     assert read_material(SAMPLE_DIR / "envmap.vmt").envmap.scale == m.envmap.scale

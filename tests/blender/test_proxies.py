@@ -118,7 +118,7 @@ def test_animated_texture_selects_one_image_per_frame(imported):
     for frame in (0, 2, 3, 40, 70):
         _at(bpy, scene, frame)
         assert sel.outputs[0].default_value == float(int(10 * frame / 30.0) % 23)
-    from source_phong_addon.harness.materials import load
+    from source_phong_addon.core.ingest import load
 
     _, textures, _ = load(Path(result.material["source_phong_vmt"]), roots=[GLIDE])
     tex = textures["base"]

@@ -75,7 +75,7 @@ def test_cycles_uber_group_gives_the_same_image(empty_scene, tmp_path):
 @pytest.mark.render
 @pytest.mark.parametrize("name", ["exponent_texture_albedo_rim", "lightwarp", "phongwarp", "basealpha_mask", "envmap"])
 def test_cycles_sample_material_matches_the_model(empty_scene, tmp_path, name):
-    from source_phong_addon.harness.materials import load
+    from source_phong_addon.core.ingest import load
 
     m, tex, _ = load(SAMPLES / f"{name}.vmt")
     _check(m, tex, tmp_path)

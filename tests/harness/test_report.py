@@ -15,8 +15,8 @@ LOBE = SourceMaterial(path="lobe", shader="vertexlitgeneric", profile="sdk2013-m
 
 @pytest.mark.render
 def test_quick_report_cycles(tmp_path, samples):
+    from source_phong_addon.core.ingest import load
     from source_phong_addon.harness import report
-    from source_phong_addon.harness.materials import load
 
     vmt = sorted(samples.rglob("*.vmt"))[0]
     m, tex, _ = load(vmt)
