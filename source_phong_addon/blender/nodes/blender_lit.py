@@ -36,6 +36,7 @@ from ...core.model import constant_exponent, shader_constants
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
 from .graph import Graph, Value
+from .material import new_material
 
 LOBES = ("bsdf", "osl")
 DISTRIBUTIONS = ("GGX", "MULTI_GGX")
@@ -102,7 +103,6 @@ def build_blender_lit(
     terms to include (the report renders "specular" alone to measure the lobe); ``gbuffer``
     adds the render harness's AOVs.
     """
-    import bpy
 
     from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, srgb_decode
 
@@ -116,12 +116,7 @@ def build_blender_lit(
     table = table or lobe_fit.table_for(engine, distribution)
     c = shader_constants(material, textures)
 
-    mat = bpy.data.materials.new(name or f"{_stem(material)} (Blender-lit)")
-    if mat.node_tree is None or bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True
-    tree = mat.node_tree
-    tree.nodes.clear()
-    g = Graph(tree)
+    mat, g = new_material(name or f"{_stem(material)} (Blender-lit)")
     mat["source_phong_mode"] = "blender-lit"
     mat["source_phong_lobe"] = lobe
     mat["source_phong_table"] = table.name
@@ -243,7 +238,6 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     importers set it up: Specular IOR Level 0.5 (their value at $phongboost 1), no Fresnel
     ranges, tint or mask. ``specular_only``: black base colour, so only the specular lobe shows.
     The exponent lives in a Value node ``sp_k`` (see :func:`set_anchor_exponent`)."""
-    import bpy
 
     from .material import _shading_normal, add_gbuffer_aovs
 
@@ -251,12 +245,7 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     c = shader_constants(material, textures)
     k = constant_exponent(c)
     k = 150.0 if k is None else k
-    mat = bpy.data.materials.new(name or f"{_stem(material)} ({formula})")
-    if mat.node_tree is None or bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True
-    tree = mat.node_tree
-    tree.nodes.clear()
-    g = Graph(tree)
+    mat, g = new_material(name or f"{_stem(material)} ({formula})")
     mat["source_phong_mode"] = f"anchor-{formula}"
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
     normal = _shading_normal(g, material, None)

@@ -82,14 +82,10 @@ def build_material(
     )
     group = build_group(spec, bpy, group_images)
 
-    mat = bpy.data.materials.new(name or _material_name(material))
-    if mat.node_tree is None or bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
+    mat, g = new_material(name or _material_name(material))
     if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
         mat.cycles.emission_sampling = "NONE"  # the emission is the shaded surface, not a light source
     tree = mat.node_tree
-    tree.nodes.clear()
-    g = Graph(tree)
     node = g.node("ShaderNodeGroup")
     node.node_tree = group
     node.name = "Source Phong"
@@ -162,6 +158,17 @@ def build_material(
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
     return mat
+
+
+def new_material(name: str) -> tuple[Any, Graph]:
+    """A new material with an empty node tree, and the graph builder on it."""
+    import bpy
+
+    mat = bpy.data.materials.new(name)
+    if mat.node_tree is None or bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
+    mat.node_tree.nodes.clear()
+    return mat, Graph(mat.node_tree)
 
 
 def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
