@@ -37,7 +37,9 @@ def end_to_end(corpus: Path, jobs: int, out: Path) -> dict:
 def phases(corpus: Path) -> dict[str, float]:
     import bpy
 
+    from source_phong_addon.blender import images
     from source_phong_addon.blender.importer import record
+    from source_phong_addon.commands.import_cmd import _store_images
     from source_phong_addon.blender.nodes.material import build_material
     from source_phong_addon.core.filesystem import GameFileSystem
     from source_phong_addon.core.resolve import read_material
@@ -58,17 +60,19 @@ def phases(corpus: Path) -> dict[str, float]:
     t2 = time.perf_counter()
     texels = {id(t.pixels): t.pixels[0].shape[0] * t.pixels[0].shape[1] * t.pixels.shape[0]
               for _, _, tex in loaded for t in tex.values() if not t.stand_in}
-    for p, m, tex in loaded:
-        mat = build_material(m, tex, lights=[], name=p.stem)
-        record(mat, p, m, m.warnings)
-    t3 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        for image in bpy.data.images:
-            image.pack()
-        bpy.ops.wm.save_as_mainfile(filepath=f"{tmp}/x.blend", compress=False)
+    with images.batch():  # as the import command: PNGs encoded on the pool beside node building
+        for p, m, tex in loaded:
+            mat = build_material(m, tex, lights=[], name=p.stem)
+            record(mat, p, m, m.warnings)
+        t3 = time.perf_counter()
     t4 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        _store_images(Path(tmp) / "x.blend", "pack")
+        bpy.ops.wm.save_as_mainfile(filepath=f"{tmp}/x.blend", compress=False)
+    t5 = time.perf_counter()
     return {"materials": len(loaded), "read_resolve": t1 - t0, "decode_textures": t2 - t1,
-            "build_nodes_images": t3 - t2, "pack_save": t4 - t3, "texture_mpixels": sum(texels.values()) / 1e6}
+            "build_nodes_images": t3 - t2, "png_wait": t4 - t3, "pack_save": t5 - t4,
+            "texture_mpixels": sum(texels.values()) / 1e6}
 
 
 def main() -> int:
@@ -79,7 +83,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         e2e = end_to_end(args.corpus, args.jobs, Path(tmp) / "library.blend")
     ph = phases(args.corpus)
-    total = sum(ph[k] for k in ("read_resolve", "decode_textures", "build_nodes_images", "pack_save"))
+    keys = ("read_resolve", "decode_textures", "build_nodes_images", "png_wait", "pack_save")
+    total = sum(ph[k] for k in keys)
     per_mat_ms = 1000.0 * e2e["seconds"] / max(e2e["imported"], 1)
     print(f"end to end: {e2e['imported']}/{e2e['total']} materials in {e2e['seconds']:.2f} s "
           f"({e2e['materials_per_s']:.1f} materials/s; {e2e['wall_with_process_start']:.2f} s with process start), "
@@ -89,7 +94,7 @@ def main() -> int:
     print(f"textures: {ph['texture_mpixels']:.2f} Mpixel decoded once, "
           f"{ph['texture_mpixels'] / ph['decode_textures']:.1f} Mpixel/s")
     print("where the time goes (in-process, warm interpreter):")
-    for key in ("read_resolve", "decode_textures", "build_nodes_images", "pack_save"):
+    for key in keys:
         print(f"  {key:<20} {ph[key]:6.3f} s  {100 * ph[key] / total:5.1f} %")
     return 0
 

@@ -1,9 +1,11 @@
 """core ``Texture`` -> Blender image, without per-texel Python.
 
-Images are filled with one ``foreach_set`` from the decoded numpy array, holding the texels
-exactly as stored: textures decoded from an 8-bit-per-channel VTF format (every value is k/255)
-become byte buffers, which both engines read back as exactly k/255 and which pack 4x smaller
-(PNG); everything else is a full-precision float buffer (no half floats on the GPU). Blender never
+Images hold the texels exactly as stored. Textures decoded from an 8-bit-per-channel VTF format
+(every value is k/255) become PNG files packed into the .blend (``core.png``: encoded from the
+decoded array, no per-texel Python), which both engines read back as exactly k/255; they are
+packed from the start, so an interactive import survives a save like a batch one. Everything
+else is a full-precision float buffer filled with one ``foreach_set`` (no half floats on the
+GPU), packed by Blender (OpenEXR) when the .blend is saved with packing. Blender never
 converts an in-memory float buffer's colour space, and it would do so in a different order in
 each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes
 after the bilinear lookup, exactly as core.model does (material.py, ``srgb_decode``): every
@@ -14,13 +16,22 @@ coverage). A file used by several materials becomes one image.
 
 from __future__ import annotations
 
+import dataclasses
+import os
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
+from ..core.png import encode_png, to_bytes
 from ..core.texture import Texture
 
 KEY = "source_phong_texture"
+DEFER_TEXELS = 1 << 16  # images at least this big are encoded on the pool inside ``batch()``
+_pending: list[tuple[Any, Future]] | None = None  # inside batch(): images waiting for their PNG
+_pool: ThreadPoolExecutor | None = None
 
 
 def image_name(texture: Texture) -> str:
@@ -43,18 +54,82 @@ def texture_image(texture: Texture, frame: int = 0) -> Any:
         if candidate is not None and candidate.get(KEY) == key:
             return candidate
     w, h = texture.size
-    img = bpy.data.images.new(name, width=w, height=h, alpha=True, float_buffer=not is_8bit(texture))
-    img.colorspace_settings.name = "Non-Color"  # values as stored; decode in nodes (see above)
+    byte = is_8bit(texture)
+    img = bpy.data.images.new(name, width=w, height=h, alpha=True, float_buffer=not byte)
+    img[KEY] = key
     img["source_phong_colour_space"] = texture.colour_space
+    texels = texture.pixels[frame % texture.frames]
+    if byte:  # a PNG, row 0 at the top as stored (Blender flips it on reading)
+        if _pending is not None and w * h >= DEFER_TEXELS:
+            _pending.append((img, _pool.submit(_png_of, texels)))
+        else:
+            _attach_png(img, _png_of(texels))
+        return img
+    _set_up(img)
+    # core textures store row 0 at the top (D3D); Blender's row 0 is the bottom.
+    px = np.ascontiguousarray(texels[::-1], dtype=np.float32)
+    img.pixels.foreach_set(px.ravel())
+    img.update()
+    return img
+
+
+def _set_up(img: Any) -> None:
+    img.colorspace_settings.name = "Non-Color"  # values as stored; decode in nodes (see above)
     img.alpha_mode = "CHANNEL_PACKED"
     if hasattr(img, "use_half_precision"):
         img.use_half_precision = False  # EEVEE would otherwise upload RGBA16F
-    # core textures store row 0 at the top (D3D); Blender's row 0 is the bottom.
-    px = np.ascontiguousarray(texture.pixels[frame % texture.frames][::-1], dtype=np.float32)
-    img.pixels.foreach_set(px.ravel())
-    img.update()
-    img[KEY] = key
-    return img
+
+
+def _png_of(texels: np.ndarray) -> bytes:
+    return encode_png(to_bytes(texels))
+
+
+def _attach_png(img: Any, data: bytes) -> None:
+    """Make ``img`` the packed PNG ``data`` (a file image: Blender decodes it when it is drawn)."""
+    import bpy
+
+    img.pack(data=data, data_len=len(data))
+    img.source = "FILE"
+    img.filepath_raw = "//textures/" + bpy.path.clean_name(img.name) + ".png"
+    img.file_format = "PNG"
+    _set_up(img)
+
+
+@contextmanager
+def batch(workers: int | None = None) -> Iterator[None]:
+    """Inside, big PNGs are encoded on a thread pool (zlib releases the GIL) while the caller
+    goes on building nodes; every image is complete when the block ends."""
+    global _pending, _pool
+    if _pending is not None:  # nested: the outer block finishes the work
+        yield
+        return
+    _pending, _pool = [], ThreadPoolExecutor(max_workers=workers or min(4, os.cpu_count() or 1))
+    try:
+        yield
+    finally:
+        pending, pool = _pending, _pool
+        _pending = _pool = None
+        try:
+            for img, future in pending:
+                data = future.result()
+                try:
+                    _attach_png(img, data)
+                except ReferenceError:  # removed before its PNG was ready: nothing to do
+                    pass
+        finally:
+            pool.shutdown()
+
+
+def frame_atlas(texture: Texture) -> Any:
+    """Every frame of an animated texture in one image, frame 0 at the top and frame k below
+    frame k - 1 (``nodes.sampling.bilinear`` with ``frames``); created once, then shared."""
+    if texture.frames < 2:
+        return texture_image(texture)
+    f, h, w, c = texture.pixels.shape
+    atlas = dataclasses.replace(
+        texture, pixels=texture.pixels.reshape(1, f * h, w, c), path=f"{texture.path}#frames",
+        source_file=f"{texture.source_file or texture.path}#frames", cube_faces=None)
+    return texture_image(atlas)
 
 
 # VTF formats whose decoded texels are all k/255 (the 4-6 bit ones expand to 8 bits).

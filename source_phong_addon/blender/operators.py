@@ -56,6 +56,7 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return [target]
 
     def execute(self, context):
+        from . import images
         from .importer import import_vmt
 
         paths = self.selected_paths()
@@ -66,21 +67,22 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         wm.progress_begin(0, len(paths))
         failed, approximated = [], 0
         try:
-            for i, path in enumerate(paths):
-                wm.progress_update(i)
-                try:
-                    result = import_vmt(
-                        path, context=context, assign=self.assign,
-                        mode=None if self.mode == "PREFS" else self.mode,
-                        profile=None if self.profile == "PREFS" else self.profile,
-                    )
-                except Exception as exc:  # a batch goes on past a bad file and lists it
-                    failed.append(path)
-                    self.report({"WARNING"}, f"{path.name}: {exc}")
-                    continue
-                approximated += bool(result.warnings or result.source.unsupported)
-                for line in (*result.warnings, *(f"unsupported: {u}" for u in result.source.unsupported)):
-                    self.report({"INFO"}, f"{path.name}: {line}")
+            with images.batch():  # PNGs are encoded on other cores while the nodes are built
+                for i, path in enumerate(paths):
+                    wm.progress_update(i)
+                    try:
+                        result = import_vmt(
+                            path, context=context, assign=self.assign,
+                            mode=None if self.mode == "PREFS" else self.mode,
+                            profile=None if self.profile == "PREFS" else self.profile,
+                        )
+                    except Exception as exc:  # a batch goes on past a bad file and lists it
+                        failed.append(path)
+                        self.report({"WARNING"}, f"{path.name}: {exc}")
+                        continue
+                    approximated += bool(result.warnings or result.source.unsupported)
+                    for line in (*result.warnings, *(f"unsupported: {u}" for u in result.source.unsupported)):
+                        self.report({"INFO"}, f"{path.name}: {line}")
         finally:
             wm.progress_end()
         summary = (f"Imported {len(paths) - len(failed)} material(s), {approximated} with warnings or "

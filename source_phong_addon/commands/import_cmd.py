@@ -90,21 +90,23 @@ def run(args: argparse.Namespace) -> int:
 def import_files(files: list[Path], args: argparse.Namespace) -> dict:
     import bpy
 
+    from ..blender import images
     from ..blender.importer import import_vmt
 
     t0 = time.perf_counter()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     failed, warnings, imported = [], 0, 0
-    for i, path in enumerate(files):
-        progress(i, len(files), path.name, args.quiet)
-        try:
-            result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[])
-        except Exception as exc:  # a batch goes on past a bad file and lists it at the end
-            failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
-            continue
-        result.material.use_fake_user = True  # a library keeps materials nobody uses yet
-        imported += 1
-        warnings += len(result.warnings)
+    with images.batch():  # PNGs are encoded on other cores while the nodes are built
+        for i, path in enumerate(files):
+            progress(i, len(files), path.name, args.quiet)
+            try:
+                result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[])
+            except Exception as exc:  # a batch goes on past a bad file and lists it at the end
+                failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
+                continue
+            result.material.use_fake_user = True  # a library keeps materials nobody uses yet
+            imported += 1
+            warnings += len(result.warnings)
     progress(len(files), len(files), "", args.quiet)
     _store_images(args.out, args.textures)
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -115,22 +117,31 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
 
 
 def _store_images(out: Path, how: str) -> None:
+    """Pack every image, or save each beside ``out``: the packed PNGs (blender.images) as they
+    are, float images as OpenEXR."""
     import bpy
 
     folder = out.parent / f"{out.stem}_textures"
     for image in bpy.data.images:
-        if image.type not in {"IMAGE", "UV_TEST"} or image.packed_file is not None:
+        if image.type not in {"IMAGE", "UV_TEST"}:
             continue  # leave render results and viewers alone
         if how == "pack":
-            image.pack()
+            if image.packed_file is None:
+                image.pack()
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        name = bpy.path.clean_name(image.name)
+        if image.packed_file is not None and image.source == "FILE":
+            target = folder / (name + "." + (image.file_format.lower().replace("open_exr", "exr") or "png"))
+            target.write_bytes(image.packed_file.data)
+            image.unpack(method="REMOVE")
         else:
-            folder.mkdir(parents=True, exist_ok=True)
             is_float = image.is_float
             image.file_format = "OPEN_EXR" if is_float else "PNG"
-            target = folder / (bpy.path.clean_name(image.name) + (".exr" if is_float else ".png"))
+            target = folder / (name + (".exr" if is_float else ".png"))
             image.filepath_raw = str(target)
             image.save()
-            image.filepath = bpy.path.relpath(str(target), start=str(out.parent.resolve()))
+        image.filepath = bpy.path.relpath(str(target), start=str(out.parent.resolve()))
 
 
 def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:

@@ -261,6 +261,58 @@ def test_operator_assigns_and_uses_the_requested_mode(addon, empty_scene):
     assert obj.active_material is not None and obj.active_material["source_phong_mode"] == "BLENDER"
 
 
+CHECK_IMAGES = """
+import bpy, json, sys
+import numpy as np
+from pathlib import Path
+from source_phong_addon.core.ingest import load
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+exact, files = [], []
+for mat in bpy.data.materials:
+    if "source_phong_vmt" not in mat:
+        continue
+    _, textures, _ = load(Path(mat["source_phong_vmt"]))
+    for node in mat.node_tree.nodes:
+        if node.bl_idname != "ShaderNodeTexImage" or node.image is None:
+            continue
+        im = node.image
+        tex = next((t for t in textures.values() if im["source_phong_texture"].startswith(t.source_file + "|")), None)
+        if tex is None or tex.frames != 1:
+            continue
+        px = np.empty(len(im.pixels), np.float32)
+        im.pixels.foreach_get(px)
+        w, h = tex.size
+        exact.append(bool(np.abs(px.reshape(h, w, 4)[::-1] - tex.pixels[0]).max() < 1e-6))
+        files.append([im.packed_file is not None, im.filepath, im.is_float])
+print("RESULT" + json.dumps([exact, files]))
+"""
+
+
+@pytest.mark.parametrize("how", ["pack", "save"])
+def test_batch_textures_packed_or_saved_reopen_texel_exact(tmp_path, how):
+    """--textures pack: every image inside the .blend; save: PNG/EXR files beside it, relative
+    paths; either way each image reads back as the decoded texels."""
+    out = tmp_path / "lib" / "library.blend"
+    run = subprocess.run(
+        [sys.executable, "-m", "source_phong_addon", "import", str(SAMPLE_DIR), "--out", str(out),
+         "--textures", how, "--json", "--quiet"], capture_output=True, text=True, cwd=REPO, timeout=600)
+    summary = json.loads(run.stdout[run.stdout.index("{"):])
+    assert summary["imported"] == len(SAMPLES), summary["failed"]
+    run2 = subprocess.run([sys.executable, "-c", CHECK_IMAGES, str(out)], capture_output=True, text=True,
+                          cwd=REPO, timeout=300)
+    line = [ln for ln in run2.stdout.splitlines() if ln.startswith("RESULT")]
+    assert line, run2.stderr[-2000:]
+    exact, files = json.loads(line[-1][6:])
+    assert len(exact) >= 8 and all(exact)
+    if how == "pack":
+        assert all(packed for packed, _, _ in files)
+    else:
+        assert not any(packed for packed, _, _ in files)
+        for _, path, is_float in files:
+            assert path.startswith("//library_textures/") and path.endswith(".exr" if is_float else ".png")
+            assert (out.parent / path[2:]).is_file()
+
+
 def test_8bit_textures_are_byte_images_and_others_float(addon, empty_scene):
     import numpy as np
 
@@ -272,6 +324,8 @@ def test_8bit_textures_are_byte_images_and_others_float(addon, empty_scene):
     assert import_vmt_result == {"FINISHED"}
     base = next(im for im in bpy.data.images if im.name.endswith("base_checker"))
     assert not base.is_float  # BGR888: a byte buffer holds k/255 exactly, and packs 4x smaller
+    # packed as a PNG from the start (an interactive import survives a save)
+    assert base.source == "FILE" and base.packed_file is not None and base.packed_file.data[:8] == b"\x89PNG\r\n\x1a\n"
     px = np.linspace(0.0, 2.0, 2 * 2 * 4, dtype=np.float32).reshape(1, 2, 2, 4)  # HDR values
     hdr = texture_image(Texture("t/hdr", "base", "raw", px, source_file="t/hdr", format="RGBA16161616F"))
     assert hdr.is_float
