@@ -6,17 +6,17 @@
   driven custom properties ``mat["sp_proxy_vN"]`` read through driver variables.
 - TextureScroll of $basetexturetransform / $bumptransform: a Mapping node (Point) between the
   UV Map node and that role's Image Texture node, its Location (and Scale) driven.
-- AnimatedTexture ($frame / $bumpframe): one image per VTF frame, all sampled, and a chain of
-  exact 0/1 lerps chooses the one whose index equals the driven "frame" Value node (an image
-  pointer cannot be driven or keyframed, and an atlas would bleed between frames under bilinear
-  filtering and REPEAT). Cost: one texture lookup per frame.
+- AnimatedTexture ($frame / $bumpframe): the VTF's frames as one atlas image (an image pointer
+  cannot be driven or keyframed) and the texture's lookup replaced by the exact 4-tap one of
+  ``sampling.bilinear`` with ``frames``, whose taps wrap or clamp inside the frame the driven
+  "frame" Value node picks, so nothing bleeds between frames. Cost: one lookup, whatever the
+  number of frames.
 - $color/$color2 go through the gamma table (spec §2.8) as an expression (round -> floor(x+.5)).
 Drivers of a material only run while an object in the view layer uses the material.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import re
 from collections.abc import Mapping
 from typing import Any
@@ -26,6 +26,7 @@ from ..core.params import SourceMaterial
 from ..core.texture import Texture
 from . import images as images_mod
 from .nodes.graph import Graph
+from .nodes.sampling import TAPS, bilinear
 
 PROP = "sp_proxy_{}"
 _NAME = re.compile(r"\bv\d+\b")
@@ -96,8 +97,7 @@ def apply_proxies(
         # GetIntValue truncates; the texture clamps an out-of-range frame
         drive.put(sel.outputs[0], "default_value", -1,
                   o.fn("min", o.fn("max", o.fn("trunc", frame), 0.0), float(tex.frames - 1)))
-        for img in nodes:
-            _frame_chain(g, img, tex, sel.outputs[0])
+        _animate(g, nodes, tex, sel.outputs[0])
     drive.bindings(o.bindings)
     return warnings
 
@@ -180,42 +180,28 @@ def _uv_links_to(tree: Any, nodes: list[Any]) -> list[Any] | None:
     return links
 
 
-def frame_texture(tex: Texture, k: int) -> Texture:
-    """Frame ``k`` of ``tex`` as a one-frame texture with its own image key and name."""
-    return dataclasses.replace(
-        tex, pixels=tex.pixels[k : k + 1], path=f"{tex.path}#{k}",
-        source_file=f"{tex.source_file or tex.path}#frame{k}",
-    )
-
-
-def _frame_pick(g: Graph, sel: Any, k: int) -> Any:
-    """1 where the selected frame ``sel`` (an integer) is ``k``, else 0: one node per frame and
-    material, shared by every lookup (the four taps of a bilinear) of that texture."""
-    cache = g.__dict__.setdefault("_frame_picks", {})
-    key = (sel.node.name, sel.identifier, k)
-    if key not in cache:
-        pick = g.node("ShaderNodeMath", operation="COMPARE")
-        g.tree.links.new(sel, pick.inputs[0])
-        pick.inputs[1].default_value = float(k)
-        pick.inputs[2].default_value = 0.5  # |sel - k| <= 0.5
-        cache[key] = pick.outputs[0]
-    return cache[key]
-
-
-def _frame_chain(g: Graph, img: Any, tex: Texture, sel: Any) -> None:
-    """Replace ``img``'s outputs by "frame ``sel`` of ``tex``" (exact 0/1 lerps)."""
+def _animate(g: Graph, nodes: list[Any], tex: Texture, sel: Any) -> None:
+    """Replace each lookup of ``tex`` (4 taps between a taps group and a bilinear mix group, or one
+    Linear image node) by the exact lookup of its frame atlas at frame ``sel``."""
     tree = g.tree
-    old = [(name, link.to_socket) for name in ("Color", "Alpha") for link in img.outputs[name].links]
-    vec = img.inputs["Vector"].links[0].from_socket if img.inputs["Vector"].is_linked else None
-    color, alpha = img.outputs["Color"], img.outputs["Alpha"]
-    for k in range(1, tex.frames):
-        node = g.node("ShaderNodeTexImage", interpolation=img.interpolation)
-        node.image = images_mod.texture_image(frame_texture(tex, k))
-        node.extension = img.extension
-        if vec is not None:
-            tree.links.new(vec, node.inputs["Vector"])
-        pick = _frame_pick(g, sel, k)
-        color = g.vlerp(color, node.outputs["Color"], pick)
-        alpha = g.lerp(alpha, node.outputs["Alpha"], pick)
-    for name, to in old:
-        tree.links.new(color if name == "Color" else alpha, to)
+    atlas = images_mod.frame_atlas(tex)
+    lookups: dict[str, tuple[Any, list[Any], Any]] = {}  # name -> (vector source node, nodes, outputs node)
+    for img in nodes:
+        src = img.inputs["Vector"].links[0].from_node if img.inputs["Vector"].is_linked else None
+        if src is not None and src.bl_idname == "ShaderNodeGroup" and src.node_tree.name.startswith(TAPS):
+            mix = img.outputs["Color"].links[0].to_node
+            entry = lookups.setdefault(src.name, (src, [src, mix], mix))
+            entry[1].append(img)
+        else:
+            lookups[img.name] = (img, [img], img)
+    for head, members, outputs in lookups.values():
+        vector = head.inputs[0]
+        uv = vector.links[0].from_socket if vector.is_linked else tuple(vector.default_value)
+        alpha = outputs.outputs[1].is_linked
+        rgb, a = bilinear(g, atlas, uv, clamp_s=tex.clamp_s, clamp_t=tex.clamp_t, alpha=alpha,
+                          frames=tex.frames, frame=sel)
+        for out, new in zip(outputs.outputs[:2], (rgb, a), strict=True):
+            for link in list(out.links):
+                g.feed(link.to_socket, new)
+        for node in members:
+            tree.nodes.remove(node)

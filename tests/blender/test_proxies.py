@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -107,13 +108,14 @@ def test_texture_scroll_drives_a_mapping_node(imported):
         assert (loc[0], loc[1]) == pytest.approx((s, -tt), abs=1e-6)  # v = 1 - t, scale 1
 
 
-def test_animated_texture_selects_one_image_per_frame(imported):
+def test_animated_texture_samples_one_frame_atlas(imported):
     bpy, scene, result = imported
     tree = result.material.node_tree
     images = [n for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage"]
     base = [n for n in images if n.image.name.startswith("glide/effects/afterburner_base")]
-    # one image per VTF frame, sampled by every lookup (tap) of the base texture
-    assert len({n.image.name for n in base}) == 23 and len(base) % 23 == 0
+    # one lookup (4 Closest taps) of one atlas image holding the 23 VTF frames
+    assert len(base) == 4 and len({n.image.name for n in base}) == 1
+    assert {(n.interpolation, n.extension) for n in base} == {("Closest", "EXTEND")}
     (sel,) = [n for n in tree.nodes if n.bl_idname == "ShaderNodeValue" and n.label == "Source base frame"]
     for frame in (0, 2, 3, 40, 70):
         _at(bpy, scene, frame)
@@ -122,10 +124,48 @@ def test_animated_texture_selects_one_image_per_frame(imported):
 
     _, textures, _ = load(Path(result.material["source_phong_vmt"]), roots=[GLIDE])
     tex = textures["base"]
-    by_name = {n.image.name: n.image for n in base}
-    for k in (1, 22):
-        img = by_name[f"{tex.path}#{k}"[-63:]]
-        px = np.empty(len(img.pixels), dtype=np.float32)
-        img.pixels.foreach_get(px)
-        w, h = tex.size
-        assert np.array_equal(px.reshape(h, w, 4)[::-1], tex.pixels[k])
+    img = base[0].image
+    w, h = tex.size
+    assert tuple(img.size) == (w, 23 * h)
+    px = np.empty(len(img.pixels), dtype=np.float32)
+    img.pixels.foreach_get(px)
+    atlas = px.reshape(23 * h, w, 4)[::-1]  # Blender rows bottom-up -> top-down: frame 0 first
+    assert np.array_equal(np.rint(atlas * 255), np.rint(tex.pixels.reshape(23 * h, w, 4) * 255))
+
+@pytest.mark.render
+@pytest.mark.parametrize("clamp_s, clamp_t", [(False, False), (True, False), (True, True)])
+def test_frame_atlas_lookup_renders_the_chosen_frame_exactly(empty_scene, render_cycles, clamp_s, clamp_t):
+    """The atlas lookup at frame k is core.texture.sample of frame k, wrapping or clamping inside
+    the frame (UVs from -0.3 to 1.3 cross every frame edge): nothing bleeds from the neighbours."""
+    import bpy
+
+    from source_phong_addon.blender import images
+    from source_phong_addon.blender.nodes.material import new_material
+    from source_phong_addon.blender.nodes.sampling import bilinear
+    from source_phong_addon.core.texture import Texture, sample
+
+    rng = np.random.default_rng(3)
+    texels = rng.integers(0, 256, (3, 5, 6, 4)).astype(np.float32) / np.float32(255)  # 3 frames of 6x5
+    tex = Texture("t/anim", "base", "raw", texels, source_file="t/anim", format="RGBA8888",
+                  clamp_s=clamp_s, clamp_t=clamp_t)
+    size, k = 24, 2
+    mat, g = new_material("atlas")
+    uv = g.node("ShaderNodeUVMap").outputs["UV"]
+    uv = g.vmath("ADD", g.vmath("MULTIPLY", uv, (1.6, 1.6, 0.0)), (-0.3, -0.3, 0.0))
+    rgb, _ = bilinear(g, images.frame_atlas(tex), uv, clamp_s=clamp_s, clamp_t=clamp_t, frames=3, frame=float(k))
+    emit = g.node("ShaderNodeEmission")
+    g.feed(emit.inputs["Color"], rgb)
+    g.links.new(emit.outputs[0], g.node("ShaderNodeOutputMaterial").inputs["Surface"])
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    bpy.context.active_object.data.materials.append(mat)
+    cam = bpy.data.cameras.new("cam")
+    cam.type, cam.ortho_scale = "ORTHO", 2.0
+    cam_obj = bpy.data.objects.new("cam", cam)
+    cam_obj.location = (0.0, 0.0, 2.0)
+    empty_scene.collection.objects.link(cam_obj)
+    empty_scene.camera = cam_obj
+    got = render_cycles(empty_scene, size=size)[..., :3]
+    centres = (np.arange(size) + 0.5) / size
+    u, v = np.meshgrid(centres, 1.0 - centres)  # row 0 at the top
+    want = sample(dataclasses.replace(tex, pixels=texels[k:k + 1]), np.stack([u, v], -1) * 1.6 - 0.3)[..., :3]
+    assert np.abs(got - want).max() < 2e-6

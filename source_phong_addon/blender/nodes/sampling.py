@@ -20,6 +20,7 @@ from typing import Any
 
 from .graph import Graph, Value
 
+TAPS = "Source Phong taps "  # the name prefix of the groups that place the 4 taps
 EXACT = True  # module default: exact 4-tap filtering (False: the engines' own Linear filtering)
 
 
@@ -64,13 +65,19 @@ def constant_texel(image: Any) -> tuple[tuple[float, float, float], float] | Non
 
 
 def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t: bool = False,
-             alpha: bool = True, exact: bool | None = None) -> tuple[Value, Value]:
+             alpha: bool = True, exact: bool | None = None, frames: int = 1,
+             frame: Value = 0.0) -> tuple[Value, Value]:
     """(rgb, alpha) of ``image`` at ``uv``: core.texture.sample (texel centres at (i + 0.5)/size,
-    repeat, or clamp per axis), as float math around four Closest lookups."""
-    const = constant_texel(image)
-    if const is not None:
-        return const
-    exact = EXACT if exact is None else exact
+    repeat, or clamp per axis), as float math around four Closest lookups.
+
+    ``frames`` > 1: ``image`` is a frame atlas (``images.frame_atlas``: ``frames`` equal frames
+    stacked, frame 0 at the top) and ``frame`` (an integer 0 .. frames - 1) picks the one to
+    sample; the taps wrap or clamp inside that frame, so nothing bleeds from its neighbours."""
+    if frames < 2:
+        const = constant_texel(image)
+        if const is not None:
+            return const
+    exact = (EXACT if exact is None else exact) or frames > 1
     both = clamp_s and clamp_t
     if not exact:
         node = g.node("ShaderNodeTexImage", interpolation="Linear", extension="EXTEND" if both else "REPEAT")
@@ -79,11 +86,16 @@ def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t:
         return node.outputs["Color"], node.outputs["Alpha"]
     w, h = (int(v) for v in image.size)
     taps = g.node("ShaderNodeGroup")
-    taps.node_tree = _taps_group(w, h, clamp_s, clamp_t)
+    if frames > 1:
+        taps.node_tree = _frame_taps_group(w, h // frames, frames, clamp_s, clamp_t)
+        g.feed(taps.inputs[1], frame)
+    else:
+        taps.node_tree = _taps_group(w, h, clamp_s, clamp_t)
     g.feed(taps.inputs[0], uv)
     mix = g.node("ShaderNodeGroup")
     mix.node_tree = _mix_group()
-    extension = "EXTEND" if both else "REPEAT"  # wrap/clamp of the integer taps by the sampler
+    # wrap/clamp of the integer taps by the sampler (an atlas's taps are inside their frame)
+    extension = "EXTEND" if both or frames > 1 else "REPEAT"
     for i in range(4):
         c, a = _tap(g, image, taps.outputs[i], extension)
         g.links.new(c, mix.inputs[i])
@@ -110,7 +122,7 @@ def _taps_group(w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
     Groups keep each material small (build time); both engines inline them."""
     import bpy
 
-    name = f"Source Phong taps {w}x{h}{' cs' if clamp_s else ''}{' ct' if clamp_t else ''}"
+    name = f"{TAPS}{w}x{h}{' cs' if clamp_s else ''}{' ct' if clamp_t else ''}"
     tree = bpy.data.node_groups.get(name)
     if tree is not None:
         return tree
@@ -134,6 +146,45 @@ def _taps_group(w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
             else:
                 vec_out = _vnode(g, "MULTIPLY_ADD", p0, scale, ((dx + 0.5) / w, (dy + 0.5) / h, 0.0))
             g.links.new(vec_out, out.inputs[i])
+            i += 1
+    g.links.new(fx, out.inputs[4])
+    g.links.new(fy, out.inputs[5])
+    return tree
+
+
+def _frame_taps_group(w: int, h: int, frames: int, clamp_s: bool, clamp_t: bool) -> Any:
+    """``_taps_group`` for frame ``Frame`` of an atlas of ``frames`` w x h frames (frame 0 at the
+    top, so at Blender rows (frames - 1 - Frame) * h ..): every tap index is wrapped (REPEAT) or
+    clamped inside the frame here, then placed in the atlas."""
+    import bpy
+
+    name = f"{TAPS}{w}x{h}x{frames}{' cs' if clamp_s else ''}{' ct' if clamp_t else ''}"
+    tree = bpy.data.node_groups.get(name)
+    if tree is not None:
+        return tree
+    vec, flt = "NodeSocketVector", "NodeSocketFloat"
+    tree, g = _new_group(name, [("UV", vec), ("Frame", flt)],
+                         [("T00", vec), ("T10", vec), ("T01", vec), ("T11", vec), ("Fx", flt), ("Fy", flt)])
+    inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
+    p = _vnode(g, "MULTIPLY_ADD", inp.outputs[0], (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
+    p0 = _vnode(g, "FLOOR", p)
+    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    # texel centre of frame row j in the atlas: ((frames - 1 - Frame) * h + j + 0.5) / (frames * h)
+    row0 = g.madd(inp.outputs[1], -float(h), (frames - 1) * h + 0.5)
+    scale = (1.0 / w, 1.0 / (frames * h), 0.0)
+    offset = _vnode(g, "MULTIPLY", g.combine(0.5, row0, 0.0), scale)
+    i = 0
+    for dy in (0, 1):
+        for dx in (0, 1):
+            idx = _vnode(g, "ADD", p0, (float(dx), float(dy), 0.0)) if (dx or dy) else p0
+            if clamp_s or clamp_t:  # a free axis gets the range +-1e9: untouched
+                lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
+                hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
+                idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", idx, lo), hi)
+            if not (clamp_s and clamp_t):  # i - n * floor(i / n): exact on integers
+                wrap = (1e9 if clamp_s else float(w), 1e9 if clamp_t else float(h), 1.0)
+                idx = _vnode(g, "WRAP", idx, wrap, (0.0, 0.0, 0.0))
+            g.links.new(_vnode(g, "MULTIPLY_ADD", idx, scale, offset), out.inputs[i])
             i += 1
     g.links.new(fx, out.inputs[4])
     g.links.new(fy, out.inputs[5])
