@@ -90,6 +90,34 @@ def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, boo
     return tree
 
 
+AMBIENT_GROUP = "Source Phong ambient cube"
+
+
+def ambient_cube_group(bpy: Any) -> Any:
+    """Shared: spec §2.4 AmbientCube(n) = Σ n_a² · (n_a ≥ 0 ? A[+a] : A[−a]) of a unit n and the
+    six colours (fewer nodes per specialised group: build time grows with a tree's node count)."""
+    tree = bpy.data.node_groups.get(AMBIENT_GROUP)
+    if tree is not None and tree.get("source_phong_version") == 1:
+        return tree
+    if tree is None:
+        tree = bpy.data.node_groups.new(AMBIENT_GROUP, "ShaderNodeTree")
+        tree.interface.new_socket("Normal", in_out="INPUT", socket_type=_VECTOR)
+        for face in AMBIENT_FACES:
+            tree.interface.new_socket(face, in_out="INPUT", socket_type=_COLOR)
+        tree.interface.new_socket("Color", in_out="OUTPUT", socket_type=_COLOR)
+    tree.nodes.clear()
+    tree["source_phong_version"] = 1
+    g = Graph(tree)
+    inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
+    total: Value = (0.0, 0.0, 0.0)
+    for axis, c in enumerate(g.separate(inp.outputs[0])):
+        side = g.math("GREATER_THAN", c, 0.0)  # n_a = 0 has weight 0, so > equals ≥
+        face = g.vlerp(inp.outputs[2 + 2 * axis], inp.outputs[1 + 2 * axis], side)
+        total = g.vadd(total, g.vscale(face, g.mul(c, c)))
+    g.links.new(total, out.inputs[0])
+    return tree
+
+
 class _ShaderBody:
     def __init__(self, tree: Any, spec: Specialisation, images: dict[str, Any], bpy: Any):
         self.g = Graph(tree)
@@ -112,17 +140,13 @@ class _ShaderBody:
         return self.geo
 
     def ambient_cube(self, n: Value) -> Value:
-        """spec §2.4 AmbientCube(n) = Σ n_a² · (n_a ≥ 0 ? A[+a] : A[−a])."""
-        g = self.g
-        comps = g.separate(n)
-        total: Value = (0.0, 0.0, 0.0)
-        for axis, c in enumerate(comps):
-            positive = self.input(f"Ambient {AMBIENT_FACES[2 * axis]}")
-            negative = self.input(f"Ambient {AMBIENT_FACES[2 * axis + 1]}")
-            side = g.math("GREATER_THAN", c, 0.0)  # n_a = 0 has weight 0, so > equals ≥
-            face = g.vlerp(negative, positive, side)
-            total = g.vadd(total, g.vscale(face, g.mul(c, c)))
-        return total
+        """spec §2.4 AmbientCube(n), as one node of the shared cube group (ambient_cube_group)."""
+        node = self.g.node("ShaderNodeGroup")
+        node.node_tree = ambient_cube_group(self.bpy)
+        self.g.feed(node.inputs[0], n)
+        for i, face in enumerate(AMBIENT_FACES):
+            self.g.links.new(self.input(f"Ambient {face}"), node.inputs[1 + i])
+        return node.outputs[0]
 
     def texture(self, role: str, vector: Value) -> Any:
         """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py);
