@@ -8,7 +8,9 @@ it); images are shared through ``blender.images`` (one image per decoded file).
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,7 +39,11 @@ def material_key(path: str | Path) -> str:
 
 
 def find_imported(path: str | Path) -> Any | None:
-    key = material_key(path)
+    """The material imported from ``path``, if any."""
+    return _imported_as(material_key(path))
+
+
+def _imported_as(key: str) -> Any | None:
     for mat in bpy.data.materials:
         if mat.get("source_phong_vmt") == key:
             return mat
@@ -55,6 +61,7 @@ def import_vmt(
     assign: bool = False,
     asset: bool = True,
     mode: str | None = None,
+    loaded: tuple[SourceMaterial, dict[str, Any], list[str]] | None = None,
 ) -> ImportResult:
     """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
 
@@ -62,6 +69,7 @@ def import_vmt(
     strongest lights of the scene; the ambient cube defaults to the world colour. ``asset``
     marks the node group as an asset with a preview (from the model, no render). ``mode``:
     "SOURCE" (Source-exact, default from the preferences) or "BLENDER" (Blender-lit).
+    ``loaded``: what ``core.ingest.load`` returned for ``path`` (see :func:`prefetch`).
     """
     context = context or bpy.context
     prefs = addon_preferences(context)
@@ -72,13 +80,16 @@ def import_vmt(
     if mode not in ("SOURCE", "BLENDER"):
         raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
     scene = context.scene
-    material, textures, warnings = load(path, roots=roots, game=game, profile=profile)
+    if loaded is None:
+        loaded = load(path, roots=roots, game=game, profile=profile)
+    material, textures, warnings = loaded
     if lights is None:
         lights = scene_lights(scene) if scene is not None else []
     ambient = world_ambient(scene) if scene is not None else None
     name = Path(path).stem
 
-    old = find_imported(path)
+    key = material_key(path)  # once: resolving a deep path costs a system call per component
+    old = _imported_as(key)
     if mode == "SOURCE":
         mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
     else:
@@ -93,7 +104,7 @@ def import_vmt(
         old.user_remap(mat)
         bpy.data.materials.remove(old)
         mat.name = old_name
-    record(mat, path, material, warnings)
+    record(mat, path, material, warnings, key)
     mat["source_phong_mode"] = mode
     if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
         mat.source_phong.mode = mode
@@ -111,9 +122,11 @@ def import_vmt(
     return ImportResult(mat, material, warnings, updated=old is not None)
 
 
-def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str]) -> None:
-    """What the panel shows: the file, profile, warnings and unsupported parameters."""
-    mat["source_phong_vmt"] = material_key(path)
+def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str],
+           key: str | None = None) -> None:
+    """What the panel shows: the file (``key``: its ``material_key`` when known), profile,
+    warnings and unsupported parameters."""
+    mat["source_phong_vmt"] = key or material_key(path)
     mat["source_phong_profile"] = material.profile
     mat["source_phong_warnings"] = "\n".join(warnings)
     mat["source_phong_unsupported"] = "\n".join(material.unsupported)
@@ -138,3 +151,18 @@ def strongest_lights(scene: Any, at: tuple[float, float, float], limit: int = 4)
         return float(max(light.color) * attenuation(light, point)[0])
 
     return sorted(candidates, key=strength, reverse=True)[:limit]
+
+
+def prefetch(paths: Iterable[Path], *, roots: Sequence[str | Path] = (), game: str | Path | None = None,
+             profile: str = "sdk2013-mp", ahead: int = 4) -> Iterator[tuple[Path, Future]]:
+    """Each path with its ``core.ingest.load`` (read, resolve, decode) running on a background
+    thread, at most ``ahead`` files before the caller: a batch decodes the next textures while
+    it builds the nodes of this material (``load`` is bpy-free; only this thread calls it)."""
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="ingest") as pool:
+        queue: deque[tuple[Path, Future]] = deque()
+        for path in paths:
+            queue.append((path, pool.submit(load, path, roots=roots, game=game, profile=profile)))
+            if len(queue) > ahead:
+                yield queue.popleft()
+        while queue:
+            yield queue.popleft()

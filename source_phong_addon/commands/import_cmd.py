@@ -91,16 +91,19 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
     import bpy
 
     from ..blender import images
-    from ..blender.importer import import_vmt
+    from ..blender.importer import import_vmt, prefetch
 
     t0 = time.perf_counter()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     failed, warnings, imported = [], 0, 0
-    with images.batch():  # PNGs are encoded on other cores while the nodes are built
-        for i, path in enumerate(files):
+    # The next files are read and decoded, and PNGs encoded, on other cores while the nodes are built.
+    ahead = prefetch(files, roots=args.root, game=args.game, profile=args.profile)
+    with images.batch():
+        for i, (path, loading) in enumerate(ahead):
             progress(i, len(files), path.name, args.quiet)
             try:
-                result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[])
+                result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
+                                    loaded=loading.result())
             except Exception as exc:  # a batch goes on past a bad file and lists it at the end
                 failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
                 continue
