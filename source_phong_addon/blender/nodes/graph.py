@@ -62,7 +62,8 @@ class Graph:
     def node(self, bl_idname: str, **props: Any) -> Any:
         n = self.nodes.new(bl_idname)
         for key, value in props.items():
-            setattr(n, key, value)
+            if getattr(n, key) != value:  # every RNA set runs the tree's update: skip no-ops
+                setattr(n, key, value)
         self._column += 1
         n.location = (200.0 * (self._column // 12), -160.0 * (self._column % 12))
         return n
@@ -70,10 +71,13 @@ class Graph:
     def feed(self, socket: Any, value: Value) -> None:
         """Link ``value`` into ``socket`` or set its default."""
         if is_const(value):
+            current = socket.default_value
             if isinstance(value, tuple):
-                n = len(socket.default_value)
-                socket.default_value = tuple(value[:n]) + (1.0,) * (n - len(value))
-            else:
+                n = len(current)
+                value = tuple(value[:n]) + (1.0,) * (n - len(value))
+                if tuple(current) != value:  # every RNA set runs the tree's update: skip no-ops
+                    socket.default_value = value
+            elif current != float(value):
                 socket.default_value = float(value)
         else:
             self.links.new(value, socket)
