@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import replace
+from functools import cache
 
 import numpy as np
 
@@ -41,9 +42,19 @@ def thumbnail(texture: Texture, limit: int = 128) -> Texture:
     return replace(texture, pixels=small, cube_faces=faces)
 
 
+@cache
+def _sphere(size: int):
+    """The same G-buffer for every preview of a batch, frozen so no caller can change it."""
+    gbuffer, camera = analytic_sphere(size, size)
+    for value in vars(gbuffer).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return gbuffer, camera
+
+
 def model_preview(material: SourceMaterial, textures: Mapping[str, Texture], size: int = 64) -> np.ndarray:
     """sRGB-encoded RGBA float32 (size, size, 4), row 0 at the BOTTOM (Blender's image order)."""
-    gbuffer, camera = analytic_sphere(size, size)
+    gbuffer, camera = _sphere(size)
     small = {role: thumbnail(t) for role, t in textures.items()}
     result = evaluate(material, small, gbuffer, camera.position, PREVIEW_LIGHTS, PREVIEW_AMBIENT)
     coverage = gbuffer.coverage > 0.5
