@@ -3,9 +3,11 @@ where the time goes (issue 7: <= 3 s for 135 VMTs / 141 VTFs on 2 cores).
 
     .venv-5.0/bin/python benchmarks/bench_import.py [--corpus DIR] [--jobs N]
 
-Runs the real `source-phong import` end to end (subprocess, cold caches, save included) and then
-the same pipeline phase by phase in this process: read + resolve, texture decode (each file once),
-node building + images, packing + save. For scale, the issue quotes SourceIO at 260-300 ms per
+Runs the real `source-phong import` end to end (subprocess, save included; there the next files
+are read and decoded on a background thread and the PNGs encoded on a pool while the nodes are
+built) and then the same pipeline phase by phase in this process, one after the other: read +
+resolve, texture decode (each file once), node building + images (PNG encoding runs beside it),
+the wait for the last PNGs, packing + save. For scale, the issue quotes SourceIO at 260-300 ms per
 VertexLitGeneric material on this machine (not re-measured here); the ratio printed uses 260 ms.
 """
 
