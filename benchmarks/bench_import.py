@@ -41,8 +41,8 @@ def phases(corpus: Path) -> dict[str, float]:
 
     from source_phong_addon.blender import images
     from source_phong_addon.blender.importer import record
-    from source_phong_addon.commands.import_cmd import _store_images
     from source_phong_addon.blender.nodes.material import build_material
+    from source_phong_addon.commands.import_cmd import _store_images
     from source_phong_addon.core.filesystem import GameFileSystem
     from source_phong_addon.core.resolve import read_material
     from source_phong_addon.core.textures import load_textures
@@ -81,9 +81,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--corpus", type=Path, default=REPO.parent / "shared" / "corpus" / "vmt")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=3, help="end-to-end runs; the median is judged")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        e2e = end_to_end(args.corpus, args.jobs, Path(tmp) / "library.blend")
+    runs = []
+    for _ in range(max(1, args.repeat)):
+        with tempfile.TemporaryDirectory() as tmp:
+            runs.append(end_to_end(args.corpus, args.jobs, Path(tmp) / "library.blend"))
+    runs.sort(key=lambda r: r["seconds"])
+    e2e = runs[len(runs) // 2]
+    print("end-to-end runs: " + ", ".join(f"{r['seconds']:.2f} s" for r in runs) + " (median judged)")
     ph = phases(args.corpus)
     keys = ("read_resolve", "decode_textures", "build_nodes_images", "png_wait", "pack_save")
     total = sum(ph[k] for k in keys)
