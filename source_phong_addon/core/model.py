@@ -48,7 +48,7 @@ WHITE = (1.0, 1.0, 1.0, 1.0)
 LIGHTWARP_V = 0.5  # spec Q9: tex1D on a 2D light warp; we read its middle row
 ZERO_LENGTH = 1e-12  # a vector shorter than this has no direction (numerics, not engine)
 TERMS = ("diffuse", "specular", "rim", "envmap", "selfillum")
-CHUNK = 1 << 15  # pixels per block: keeps the temporaries in cache
+CHUNK = 32768  # pixels per block: keeps the temporaries in cache
 
 EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray]
 
@@ -99,12 +99,15 @@ SQUARING_MAX = 64  # integer exponents up to this are powered by squaring (a few
 
 def _power_by_squaring(base: np.ndarray, k: int) -> np.ndarray:
     """base**k for an integer 1 <= k <= SQUARING_MAX by repeated squaring (within ~2 log2(k) ulp of
-    np.power, e.g. the default rim exponent 4 is two multiplications)."""
+    np.power, e.g. the default rim exponent 4 is two multiplications); a new array."""
     result = None
     square = base
     while True:
         if k & 1:
-            result = square.copy() if result is None else np.multiply(result, square, out=result)
+            if result is None:
+                result = square.copy() if square is base else square
+            else:
+                np.multiply(result, square, out=result)
         k >>= 1
         if not k:
             return result
@@ -354,15 +357,36 @@ def _finite_texture(tex: Texture) -> Texture:
     return replace(tex, pixels=px.astype(np.float32))
 
 
+class _Scratch:
+    """Buffers reused from block to block for a lookup's big temporaries: a fresh allocation of a
+    few hundred KB is often fresh pages from the kernel (page faults), every block again."""
+
+    def __init__(self) -> None:
+        self._buffers: dict[tuple[object, ...], np.ndarray] = {}
+
+    def get(self, key: tuple[object, ...], shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+        size = math.prod(shape)
+        buf = self._buffers.get(key)
+        if buf is None or buf.size < size:
+            buf = self._buffers[key] = np.empty(size, dtype=dtype)
+        return buf[:size].reshape(shape)
+
+
 class _Sampler:
     """``texture.sample`` (bilinear, texel centres at (i + 0.5)/size, repeat or clamp per the VTF
     flags, Blender UV with v up) prepared once per texture; same values, several times faster.
 
     Every texel the filter can start at is stored with its step to the right-hand neighbour,
-    (t[x], t[x+1] - t[x]) in float32, as one 32-byte row: a bilinear lookup is then two row
-    gathers (top and bottom) and the texel lerp t[x] + (t[x+1] - t[x]) * fx rounds exactly as
-    when the neighbours are fetched one by one. Clamped axes get a copy of the edge texel on
-    both sides, so the start index clip(x + 1, 0, w) needs no special case at the borders.
+    t[x] and t[x+1] - t[x] in float32, in two tables of one row per start texel: a bilinear
+    lookup is then two row gathers from each (top and bottom) and the texel lerp
+    t[x] + (t[x+1] - t[x]) * fx rounds exactly as when the neighbours are fetched one by one.
+    Clamped axes get a copy of the edge texel on both sides, so the start index
+    clip(x + 1, 0, w) needs no special case at the borders.
+
+    Textures on the same lattice (size and clamp flags) read at the same UVs share one sampler
+    (:meth:`shared`): their channels side by side in one row, so one coordinate computation and
+    one set of gathers serve them all (random UVs make the gathers memory-bound: fewer, longer
+    rows touch fewer cache lines); each texture's values are the same float32 numbers.
     """
 
     def __init__(self, tex: Texture, frame: int = 0, channels: int = 4) -> None:
@@ -378,10 +402,33 @@ class _Sampler:
         else:  # start index x mod w; the neighbour wraps
             left, right = img, np.roll(img, -1, axis=1)
         self.row_w = left.shape[1]
-        table = np.zeros((self.h * self.row_w, 8), dtype=np.float32)
-        table[:, :channels] = left.reshape(-1, channels)
-        table[:, 4:4 + channels] = (right - left).reshape(-1, channels)
-        self.table = table
+        width = max(channels, 4)  # 16-byte rows: one of np.take's fast copies
+        self.texels = np.zeros((self.h * self.row_w, width), dtype=np.float32)
+        self.texels[:, :channels] = left.reshape(-1, channels)
+        self.steps = np.zeros_like(self.texels)
+        self.steps[:, :channels] = (right - left).reshape(-1, channels)
+        self.members: tuple[tuple[str, int, int], ...] = (("", 0, channels),)  # (role, first channel, channels)
+
+    def lattice(self) -> tuple[int, int, bool, bool] | None:
+        """What decides the texel coordinates of a lookup; None for a constant."""
+        return None if self.constant is not None else (self.h, self.w, bool(self.clamp_s), bool(self.clamp_t))
+
+    @classmethod
+    def shared(cls, samplers: Mapping[str, _Sampler]) -> _Sampler:
+        """One sampler for several on the same :meth:`lattice`: their channels side by side."""
+        first = next(iter(samplers.values()))
+        if any(s.lattice() != first.lattice() or s.lattice() is None for s in samplers.values()):
+            raise ValueError("shared sampler: the textures must be on one lattice")
+        joint = copy.copy(first)
+        members, start = [], 0
+        for role, s in samplers.items():
+            members.append((role, start, s.channels))
+            start += s.channels
+        joint.members = tuple(members)
+        joint.channels = start
+        joint.texels = np.concatenate([s.texels[:, :s.channels] for s in samplers.values()], axis=1)
+        joint.steps = np.concatenate([s.steps[:, :s.channels] for s in samplers.values()], axis=1)
+        return joint
 
     @staticmethod
     def _wrap(i: np.ndarray, n: int, clamp: bool) -> np.ndarray:
@@ -405,13 +452,8 @@ class _Sampler:
         yb = self._wrap(yi + 1, self.h, self.clamp_t) * self.row_w
         return ya, yb, fy
 
-    def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
-                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-                 offset: np.ndarray | int = 0) -> np.ndarray:
-        """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``;
-        ``offset`` (table rows) picks an image among several stacked in one table (cube faces)."""
-        if self.constant is not None:
-            return np.broadcast_to(self.constant[:, None], (self.channels, np.shape(u)[0]))
+    def columns(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The u half of a lookup: start texel index in a row, weight."""
         # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
         if not np.abs(u).max(initial=0.0) < 1e9:
             u = np.clip(u, -1.0, 2.0) if self.clamp_s else u - np.floor(u)
@@ -423,29 +465,52 @@ class _Sampler:
             xj = np.clip(xi + 1, 0, self.w)
         else:
             xj = self._wrap(xi, self.w, False)
+        return xj, fx
+
+    def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
+                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 offset: np.ndarray | int = 0, scratch: _Scratch | None = None) -> np.ndarray:
+        """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``;
+        ``offset`` (table rows) picks an image among several stacked in one table (cube faces)."""
+        if self.constant is not None:
+            return np.broadcast_to(self.constant[:, None], (self.channels, np.shape(u)[0]))
+        xj, fx = self.columns(u)
         if rows is None and self.h > 1:
             rows = self.rows(v)
-        xj = xj + offset
+        if np.ndim(offset) or offset:
+            xj += offset
+        n = xj.shape[0]
         if rows is None:  # a 1-row strip (light warps): one gather
-            return self._texel_lerp(xj, fx)
-        ya, yb, fy = rows
-        top = self._texel_lerp(ya + xj, fx)
-        bottom = self._texel_lerp(yb + xj, fx)
-        bottom -= top
-        bottom *= fy
-        top += bottom
-        return top
+            index = xj
+        else:
+            ya, yb, fy = rows
+            index = np.empty(2 * n, dtype=np.int64)
+            np.add(ya, xj, out=index[:n])
+            np.add(yb, xj, out=index[n:])
+        # Gathered texel-major into reused buffers (np.take copies whole rows), lerped as long flat
+        # arrays (each weight repeated per channel), made channel-major once at the end.
+        width = self.texels.shape[1]
+        scratch = scratch or _Scratch()
+        texel = scratch.get((id(self), "texel"), (index.shape[0], width), np.float32)
+        step = scratch.get((id(self), "step"), (index.shape[0], width), np.float32)
+        np.take(self.texels, index, axis=0, out=texel, mode="clip")  # indices are in range
+        np.take(self.steps, index, axis=0, out=step, mode="clip")
+        texel = texel.reshape(-1, n * width)
+        step = step.reshape(-1, n * width)
+        step *= np.repeat(fx, width)
+        step += texel
+        if rows is None:
+            lerped = step[0]
+        else:
+            lerped = np.subtract(step[1], step[0], out=texel[0])
+            lerped *= np.repeat(fy, width)
+            lerped += step[0]
+        return np.ascontiguousarray(lerped.reshape(n, width)[:, :self.channels].T)
 
-    def _texel_lerp(self, index: np.ndarray, fx: np.ndarray) -> np.ndarray:
-        """t[x] + (t[x+1] - t[x]) * fx in float32, (channels, n), from the rows at ``index``."""
-        # Gathered pixel-major (fast 32-byte rows), then made channel-major: strided float32
-        # arithmetic on (n, 4) views is several times slower than one transposing copy.
-        pairs = np.ascontiguousarray(np.take(self.table, index, axis=0).T)
-        step = pairs[4:4 + self.channels]
-        step *= fx
-        texel = pairs[:self.channels]
-        texel += step
-        return texel
+    def lookup(self, uv: np.ndarray, scratch: _Scratch | None = None) -> dict[str, np.ndarray]:
+        """Each member's texels (channels, n) float32 at Blender UVs (n, 2)."""
+        texels = self(uv[:, 0], uv[:, 1], scratch=scratch)
+        return {role: texels[start:start + count] for role, start, count in self.members}
 
 
 def _lookup(tex: _Sampler | None, uv: np.ndarray, default: Sequence[float]) -> np.ndarray:
@@ -455,6 +520,38 @@ def _lookup(tex: _Sampler | None, uv: np.ndarray, default: Sequence[float]) -> n
     return tex(uv[:, 0], uv[:, 1])
 
 
+def _uv_lookups(c: ShaderConstants, roles: Sequence[str]) -> tuple[str, ...]:
+    """The textures among ``roles`` the shader reads at the G-buffer UV for these constants."""
+    has = c.roles
+    need_e = not c.fast and ("exponent" in has) and (
+        c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
+    wanted = {
+        "base": True,
+        "bump": not c.fast,
+        "exponent": need_e,
+        "selfillummask": c.selfillum is not None and not c.selfillum["fresnel"],
+    }
+    return tuple(r for r in roles if r in has and wanted.get(r, False))
+
+
+def _shared_samplers(samplers: Mapping[str, _Sampler]) -> list[_Sampler]:
+    """Samplers read at the same UVs, those on one lattice merged (one lookup serves them all)."""
+    groups: dict[object, dict[str, _Sampler]] = {}
+    for role, s in samplers.items():
+        key = s.lattice()
+        groups.setdefault(key if key is not None else ("constant", role), {})[role] = s
+    out = []
+    for members in groups.values():
+        if len(members) == 1:
+            (role, s), = members.items()
+            s = copy.copy(s)
+            s.members = ((role, 0, s.channels),)
+            out.append(s)
+        else:
+            out.append(_Sampler.shared(members))
+    return out
+
+
 def _decode(tex: _Sampler | None, rgba: np.ndarray) -> np.ndarray:
     """spec §2.14: sRGB textures are decoded to linear by the sampler (alpha stays linear)."""
     if tex is not None and tex.colour_space == "sRGB":
@@ -462,17 +559,38 @@ def _decode(tex: _Sampler | None, rgba: np.ndarray) -> np.ndarray:
     return np.asarray(rgba)
 
 
+# Per face +X,-X,+Y,-Y,+Z,-Z: the sign of sc (-z, z, x, x, x, -x) and of tc (-y, -y, z, -z, -y, -y).
+_SC_SIGN = np.array([-1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
+_TC_SIGN = np.array([-1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
+
+
 def cube_face_coordinates(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Face index (+X,-X,+Y,-Y,+Z,-Z = 0..5) and D3D face coordinates (u right, v down, 0..1)
     of world directions, by the D3D/OpenGL cube map rule (major axis; sc/tc per face)."""
+    x, y, z = (np.asarray(a, dtype=np.float64) for a in (x, y, z))
     ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
-    xmaj = (ax >= ay) & (ax >= az)
-    ymaj = ~xmaj & (ay >= az)
-    face = np.where(xmaj, np.where(x >= 0, 0, 1), np.where(ymaj, np.where(y >= 0, 2, 3), np.where(z >= 0, 4, 5)))
-    ma = np.maximum(np.where(xmaj, ax, np.where(ymaj, ay, az)), 1e-300)
-    sc = np.select([face == 0, face == 1, face == 5], [-z, z, -x], x)
-    tc = np.select([face == 2, face == 3], [z, -z], -y)
-    return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
+    # Major axis; ties go to x over y and z, y over z (comparisons with NaN fail: z).
+    xmaj = ax >= ay
+    xmaj &= ax >= az
+    ymaj = ay >= az
+    ymaj &= ~xmaj
+    zmaj = ~(xmaj | ymaj)
+    major = np.where(xmaj, x, np.where(ymaj, y, z))
+    face = ymaj.view(np.int8) * np.int8(2)
+    face += zmaj.view(np.int8) * np.int8(4)
+    face += ~(major >= 0.0)  # the - face (NaN included)
+    face = face.astype(np.intp)  # an index: row offsets of large faces overflow small integers
+    ma = np.abs(major, out=major)
+    np.maximum(ma, 1e-300, out=ma)
+    sc = np.where(xmaj, z, x)  # +-z on the x faces, +-x on the others
+    sc *= np.take(_SC_SIGN, face)
+    tc = np.where(ymaj, z, y)  # +-z on the y faces, -y on the others
+    tc *= np.take(_TC_SIGN, face)
+    for t in (sc, tc):
+        t /= ma
+        t += 1.0
+        t *= 0.5
+    return face, sc, tc
 
 
 def _cube_samplers(cube: Sequence[np.ndarray] | _PreparedCube) -> _PreparedCube:
@@ -502,7 +620,8 @@ class _PreparedCube:
         self.face_rows = first.h * first.row_w
         if first.constant is None and all(s.h == first.h and s.w == first.w for s in samplers):
             self.stacked = copy.copy(first)
-            self.stacked.table = np.concatenate([s.table for s in samplers])
+            self.stacked.texels = np.concatenate([s.texels for s in samplers])
+            self.stacked.steps = np.concatenate([s.steps for s in samplers])
 
     def __call__(self, i: int) -> _Sampler:
         return self.samplers[i]
@@ -516,13 +635,20 @@ def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> n
     how the engine's texCUBE reads a VTF cube with the world-space (Z-up) R; bilinear inside a
     face, clamped at its edges (no seamless filtering). Or a callable (n, 3) -> (n, 3).
     """
+    return np.asarray(_sample_cube(cube, x, y, z), dtype=np.float64)
+
+
+def _sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+                 scratch: _Scratch | None = None) -> np.ndarray:
+    """:func:`sample_cube`, with the texels of prepared faces as filtered (float32)."""
     if callable(cube) and not isinstance(cube, _PreparedCube):
         rgb = np.asarray(cube(np.stack([x, y, z], axis=-1)), dtype=np.float64)
         return np.nan_to_num(rgb[..., :3], nan=0.0, posinf=FLT_MAX, neginf=-FLT_MAX).T
     face_sampler = _cube_samplers(cube)
     face, u, v = cube_face_coordinates(x, y, z)
     if face_sampler.stacked is not None:
-        return face_sampler.stacked(u, 1.0 - v, offset=face * face_sampler.face_rows).astype(np.float64)
+        v = np.subtract(1.0, v, out=v)
+        return face_sampler.stacked(u, v, offset=face * face_sampler.face_rows, scratch=scratch)
     out = np.zeros((3, x.shape[0]))
     for i in range(6):
         sel = np.nonzero(face == i)[0]
@@ -551,25 +677,50 @@ def _envmap_from_textures(textures: Mapping[str, Texture]) -> list[np.ndarray] |
 # --- the shader -----------------------------------------------------------------------------------
 
 
-def _normalize(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Unit vector and a mask of the vectors too short to have a direction (returned as 0)."""
-    length = np.sqrt(x * x + y * y + z * z)
+def _normalize(x: np.ndarray, y: np.ndarray, z: np.ndarray,
+               in_place: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vector and a mask of the vectors too short to have a direction (returned as 0);
+    ``in_place`` scales x, y, z themselves (temporaries of the caller)."""
+    length = x * x
+    length += y * y
+    length += z * z
+    np.sqrt(length, out=length)
     bad = ~(length > ZERO_LENGTH)
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(bad, 0.0, 1.0 / length)
+        inv = np.divide(1.0, length, out=length)
+    if bad.any():
+        inv[bad] = 0.0
+    if in_place:
+        x *= inv
+        y *= inv
+        z *= inv
+        return x, y, z, bad
     return x * inv, y * inv, z * inv, bad
 
 
-def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, np.ndarray], eye: np.ndarray,
-                 lights: Sequence[Light], cube: np.ndarray, env_cube: EnvCube | None,
-                 want_terms: bool) -> dict[str, np.ndarray]:
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """saturate(x) in place: np.clip's values, with the SIMD maximum/minimum loops."""
+    np.maximum(x, 0.0, out=x)
+    return np.minimum(x, 1.0, out=x)
+
+
+def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], uv_samplers: Sequence[_Sampler],
+                 g: dict[str, np.ndarray], eye: np.ndarray, lights: Sequence[Light], cube: np.ndarray,
+                 env_cube: EnvCube | None, want_terms: bool, scratch: _Scratch) -> dict[str, np.ndarray]:
     n = g["px"].shape[0]
     uv = g["uv"]
     has = c.roles
+    texels: dict[str, np.ndarray] = {}
+    for sampler in uv_samplers:  # every texture read at the G-buffer UV, those on one lattice at once
+        texels.update(sampler.lookup(uv, scratch))
+
+    def fetch(role: str, default: Sequence[float]) -> np.ndarray:
+        found = texels.get(role)
+        return found if found is not None else _lookup(None, uv, default)
 
     # §7 step 1: base = srgb_to_linear(base.rgb); white without a base texture
     base_tex = tex.get("base")
-    base4 = _decode(base_tex, _lookup(base_tex, uv, WHITE))
+    base4 = _decode(base_tex, fetch("base", WHITE))
     base, base_a = base4[:3], base4[3]
 
     # §7 step 2: tangent-space normal and Phong mask
@@ -577,7 +728,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
         nts = None  # (0, 0, 1)
         mask = base_a
     else:
-        bump = _lookup(tex.get("bump") if "bump" in has else None, uv, FLAT_BUMP)
+        bump = fetch("bump", FLAT_BUMP)
         if c.bamask:
             nts = None  # lerp(2*bump - 1, (0,0,1), 1): flat
             mask = base_a
@@ -601,20 +752,33 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
             raise ValueError("G-buffer: applying the normal map needs tangent and binormal_sign (spec §2.2)")
         sx, sy, sz = g["sx"], g["sy"], g["sz"]
         ix, iy, iz = g["vnx"], g["vny"], g["vnz"]
+        if nts.dtype != np.float64:
+            nts = nts.astype(np.float64)  # exact; each component is used three times below
         if g.get("bx") is not None:
             tx, ty, tz = g["bx"], g["by"], g["bz"]
         else:  # spec §2.1: binormal = cross(N, S) * tangent.w
             w = g["bs"]
-            tx, ty, tz = (iy * sz - iz * sy) * w, (iz * sx - ix * sz) * w, (ix * sy - iy * sx) * w
-        nx, ny, nz, nbad = _normalize(sx * nts[0] + tx * nts[1] + ix * nts[2],
-                                      sy * nts[0] + ty * nts[1] + iy * nts[2],
-                                      sz * nts[0] + tz * nts[1] + iz * nts[2])
+            tx, ty, tz = iy * sz, iz * sx, ix * sy
+            tx -= iz * sy
+            ty -= ix * sz
+            tz -= iy * sx
+            if not (w == 1.0).all():  # times 1 changes nothing
+                tx *= w
+                ty *= w
+                tz *= w
+        comps = []
+        for s_, t_, i_ in ((sx, tx, ix), (sy, ty, iy), (sz, tz, iz)):
+            a = s_ * nts[0]
+            a += t_ * nts[1]
+            a += i_ * nts[2]
+            comps.append(a)
+        nx, ny, nz, nbad = _normalize(*comps, in_place=True)
     if nbad.any() and vnx is not None:  # documented fallback 1: the vertex normal
         nx, ny, nz = np.where(nbad, vnx, nx), np.where(nbad, vny, ny), np.where(nbad, vnz, nz)
         nbad = nbad & vbad
 
     # §7 step 4: V = normalize(eye - P), N·V
-    vx, vy, vz, vbad_eye = _normalize(eye[0] - g["px"], eye[1] - g["py"], eye[2] - g["pz"])
+    vx, vy, vz, vbad_eye = _normalize(eye[0] - g["px"], eye[1] - g["py"], eye[2] - g["pz"], in_place=True)
     if nbad.any():  # documented fallback 2: face the camera
         nx, ny, nz = np.where(nbad, vx, nx), np.where(nbad, vy, ny), np.where(nbad, vz, nz)
         still = nbad & vbad_eye
@@ -622,22 +786,31 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
             nx, ny, nz = np.where(still, 0.0, nx), np.where(still, 0.0, ny), np.where(still, 1.0, nz)
     if vbad_eye.any():  # eye on the surface: V = N
         vx, vy, vz = np.where(vbad_eye, nx, vx), np.where(vbad_eye, ny, vy), np.where(vbad_eye, nz, vz)
-    ndv = nx * vx + ny * vy + nz * vz
+    ndv = nx * vx
+    ndv += ny * vy
+    ndv += nz * vz
 
     # §7 step 5: Fresnel ranges F (unclamped), F4, reflected eye vector R
-    f = np.clip(1.0 - ndv, 0.0, 1.0)
+    f = _clip01(1.0 - ndv)
     f2 = f * f
     gg = f2 - 0.5
     x0, y0, z0 = c.ranges
-    F = y0 + gg * np.where(gg >= 0.0, 2.0 * (z0 - y0), 2.0 * (y0 - x0))
-    two_ndv = 2.0 * ndv
-    rx, ry, rz = nx * two_ndv - vx, ny * two_ndv - vy, nz * two_ndv - vz
+    slopes = np.array([2.0 * (y0 - x0), 2.0 * (z0 - y0)])  # below / above f^2 = 0.5
+    F = np.take(slopes, (gg >= 0.0).view(np.int8))
+    F *= gg
+    F += y0
+    two_ndv = ndv
+    two_ndv *= 2.0
+    rx, ry, rz = nx * two_ndv, ny * two_ndv, nz * two_ndv
+    rx -= vx
+    ry -= vy
+    rz -= vz
 
     # §7 step 5b: exponent texture, exponent k, specular tint Tn
     need_e = not c.fast and ("exponent" in has) and (
         c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
     e_tex = tex.get("exponent") if need_e else None
-    e = _lookup(e_tex, uv, WHITE)
+    e = fetch("exponent", WHITE)
     e_uniform = e_tex is None or e_tex.constant is not None  # stand-in: k is one number
     k: float | np.ndarray
     kc = constant_exponent(c)
@@ -654,12 +827,13 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
     elif c.tint is not None:
         tn = c.tint[:, None]
     else:
-        tn = 1.0 + (base - 1.0) * e[1]  # spec §2.6: lerp(1, base, e.g), base before $color
+        tn = base - 1.0  # spec §2.6: lerp(1, base, e.g), base before $color
+        tn *= e[1]
+        tn += 1.0
 
     # §7 step 6: ambient cube + up to 4 local lights
     D = sample_components(cube, nx, ny, nz)
-    S = np.zeros((3, n)) if c.skin else None
-    Rm = np.zeros((3, n)) if c.rim_on else None
+    S = Rm = None
     lightwarp = tex.get("lightwarp") if "lightwarp" in has else None
     phongwarp = tex.get("phongwarp") if ("phongwarp" in has and c.skin) else None
     # The warps' v does not depend on the light: their row lookups are made once per block.
@@ -669,28 +843,53 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
     for light in lights:
         lx, ly, lz, att = light_vectors(light, g["px"], g["py"], g["pz"])
         col = np.asarray(light.color)[:, None]
-        ndl = nx * lx + ny * ly + nz * lz
+        ndl = nx * lx
+        ndl += ny * ly
+        ndl += nz * lz
         if c.half_lambert:  # spec §2.4: h = saturate(0.5 N·L + 0.5), always on in SDK 2013
-            h = np.clip(0.5 * ndl + 0.5, 0.0, 1.0)
+            h = 0.5 * ndl
+            h += 0.5
+            _clip01(h)
         else:  # spec §6 $phongdisablehalflambert (later branches): saturate(N·L)
-            h = np.clip(ndl, 0.0, 1.0)
+            h = _clip01(ndl.copy())
         if lightwarp is not None:  # spec §2.4: 2 * lightwarp(h).rgb, h unsquared, local lights only
-            warp = lightwarp(h, rows=lightwarp_rows)
-            D += col * (att * 2.0) * warp
+            warp = lightwarp(h, rows=lightwarp_rows, scratch=scratch)
+            lit = col * (att * 2.0)
+            lit *= warp
         else:
-            D += col * (att * (h * h if c.half_lambert else h))
-        if S is None:
+            if c.half_lambert:
+                h *= h
+            h *= att
+            lit = col * h
+        D += lit
+        if not c.skin:
             continue
-        lr = np.clip(rx * lx + ry * ly + rz * lz, 0.0, 1.0)
-        nl_att = np.clip(ndl, 0.0, 1.0) * att
+        lr = rx * lx
+        lr += ry * ly
+        lr += rz * lz
+        _clip01(lr)
+        nl_att = _clip01(ndl)
+        nl_att *= att
         s = np.power(lr, k) if k_plain and np.ndim(k) else phong_pow(lr, k)
+        spec = s * nl_att
+        spec = col * spec
         if phongwarp is not None:  # spec §2.7: s * phongwarp(u = s, v = F).rgb
-            pw = phongwarp(s, rows=warp_rows)
-            S += col * (s * nl_att) * pw
+            spec *= phongwarp(s, rows=warp_rows, scratch=scratch)
+        if S is None:
+            S = spec
         else:
-            S += col * (s * nl_att)
-        if Rm is not None:  # spec §2.7: rim lobe with kr, no warp
-            Rm += col * (phong_pow(lr, c.rim_exponent) * nl_att)
+            S += spec
+        if c.rim_on:  # spec §2.7: rim lobe with kr, no warp
+            rim = phong_pow(lr, c.rim_exponent)
+            rim *= nl_att
+            rim = col * rim
+            if Rm is None:
+                Rm = rim
+            else:
+                Rm += rim
+    if c.skin and S is None:
+        S = np.zeros((3, n))
+        Rm = np.zeros((3, n)) if c.rim_on else None
 
     # §7 step 7: envmap (uses the mask before Fresnel, spec §2.11)
     env = None
@@ -700,8 +899,14 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
         else:
             em = base_a + (mask - base_a) * c.env["nmae"]
         em = em + (1.0 - 2.0 * em) * c.invert
-        fres = 1.0 + (F - 1.0) * c.env["fresnel"]
-        env = sample_cube(env_cube, rx, ry, rz) * (c.env["scale"] * fres * em) * c.env["tint"][:, None]
+        fres = F - 1.0
+        fres *= c.env["fresnel"]
+        fres += 1.0
+        weight = c.env["scale"] * fres
+        weight *= em
+        env = _sample_cube(env_cube, rx, ry, rz, scratch)
+        env = env * weight  # float32 texels times float64: the float64 product
+        env *= c.env["tint"][:, None]
 
     # §7 step 8: Fresnel through the mask, boost
     if S is not None:
@@ -715,7 +920,8 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
         albedo = base + ((base * M + (M - base * M) * c.blend_over) - base) * base_a
     else:
         albedo = base * M
-    Dc = albedo * D
+    Dc = D
+    Dc *= albedo
     diffuse_term = Dc
     if c.selfillum is not None:
         si = c.selfillum
@@ -732,7 +938,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
             Dc = Dc + (target - Dc) * (base_a * np.clip(s_fr, 0.0, 1.0))
         else:
             silmask = tex.get("selfillummask") if "selfillummask" in has else None
-            m = _lookup(silmask, uv, WHITE) if silmask is not None else base_a
+            m = fetch("selfillummask", WHITE) if silmask is not None else base_a
             Dc = Dc + (si["tint"][:, None] * albedo - Dc) * m
         Dc = np.maximum(Dc, 0.0)
 
@@ -740,12 +946,19 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
     spec_only = S
     if Rm is not None and S is not None:
         rim_mask = 1.0 + (e[3] - 1.0) * c.rim_ctl
-        rmul = rim_mask * (f2 * f2)
+        f2 *= f2
+        rmul = rim_mask * f2
         amb_v = sample_components(cube, vx, vy, vz)
-        S = np.maximum(S, Rm * rmul) + amb_v * (c.rim_boost * np.clip(rmul * nz, 0.0, 1.0))
+        gate = rmul * nz
+        _clip01(gate)
+        gate *= c.rim_boost
+        amb_v *= gate
+        Rm *= rmul
+        S = np.maximum(S, Rm)
+        S += amb_v
 
     # §7 step 11: final colour and alpha
-    rgb = Dc.copy()
+    rgb = Dc.copy() if want_terms else Dc
     spec_term = rim_term = None
     if S is not None:
         st = S if tn is None else S * tn
@@ -759,7 +972,7 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], g: dict[str, n
         alpha = np.full(n, c.alpha)
     else:
         alpha = base_a * c.alpha + (c.alpha - base_a * c.alpha) * c.bamask
-    out = {"rgb": rgb, "alpha": np.broadcast_to(alpha, (n,)), "normal": np.stack([nx, ny, nz])}
+    out = {"rgb": rgb, "alpha": np.broadcast_to(alpha, (n,)), "normal": (nx, ny, nz)}
     if want_terms:
         zero = np.zeros((3, n))
         out["diffuse"] = diffuse_term
@@ -799,6 +1012,7 @@ def evaluate(
     c = shader_constants(material, tex)
     samplers = {role: _Sampler(t, channels=4 if role in ("base", "bump", "exponent") else 3)
                 for role, t in tex.items() if role in c.roles and role != "envmap"}
+    uv_samplers = _shared_samplers({role: samplers[role] for role in _uv_lookups(c, list(samplers))})
     warnings = list(c.warnings)
     env_cube = envmap
     if c.env is not None and env_cube is None:
@@ -833,6 +1047,7 @@ def evaluate(
     alpha = np.zeros(count)
     normal = np.zeros((count, 3))
     term_arrays = {name: np.zeros((count, 3)) for name in TERMS} if terms else None
+    scratch = _Scratch()
     for start in range(0, m, CHUNK):
         # Cache-sized blocks; components are strided views of the (n, 3) inputs (no big copies).
         sel = slice(start, min(start + CHUNK, m)) if every else index[start:start + CHUNK]
@@ -845,13 +1060,15 @@ def evaluate(
                 g[key + "x"], g[key + "y"], g[key + "z"] = a[:, 0], a[:, 1], a[:, 2]
         if "bs" in flat:
             g["bs"] = flat["bs"][sel, 0]
-        block = _shade_block(c, samplers, g, eye, lights, cube, env_cube, terms)
-        rgb[sel] = block["rgb"].T
+        block = _shade_block(c, samplers, uv_samplers, g, eye, lights, cube, env_cube, terms, scratch)
+        # Component by component: a (3, n) -> (n, 3) copy in one go runs 3-element inner loops.
         alpha[sel] = block["alpha"]
-        normal[sel] = block["normal"].T
-        if term_arrays is not None:
-            for name in TERMS:
-                term_arrays[name][sel] = block[name].T
+        for i in range(3):
+            rgb[sel, i] = block["rgb"][i]
+            normal[sel, i] = block["normal"][i]
+            if term_arrays is not None:
+                for name in TERMS:
+                    term_arrays[name][sel, i] = block[name][i]
     return ModelResult(
         rgb=rgb.reshape(shape + (3,)),
         alpha=alpha.reshape(shape),
