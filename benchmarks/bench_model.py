@@ -1,14 +1,22 @@
 """The analytic engine model: pixel evaluations per second per light on one core (target >= 5 M/s).
 
-    .venv-5.0/bin/python benchmarks/bench_model.py [--pixels N] [--repeat N]
+    .venv-5.0/bin/python benchmarks/bench_model.py [--pixels N] [--repeat N] [--gbuffer random|sphere|both]
 
-Evaluates ``core.model.evaluate`` (float64, vectorised, no per-pixel Python) on a random G-buffer
-of N pixels for three materials (constant exponent and no textures; base + bump + per-texel
-exponent through the tangent frame; that plus rim, light warp, phong warp and an envmap cube)
-with 1 and 4 lights, on one core: the BLAS/OpenMP pools are set to one thread before numpy is
-imported and the process is pinned to one CPU (``os.sched_setaffinity``, as ``taskset -c``).
-Prints, side by side from this run: pixels × lights per second, the marginal rate of one more
-light ((t4 − t1)/3 per light) and, per material, the verdict against the 5 M/s target at 4 lights.
+Evaluates ``core.model.evaluate`` (float64, vectorised, no per-pixel Python) for three materials
+(constant exponent and no textures; base + bump + per-texel exponent through the tangent frame;
+that plus rim, light warp, phong warp and an envmap cube) with 1 and 4 lights, on two G-buffers:
+
+* random: N pixels with random positions, normals, tangents and UVs. Every texture lookup lands
+  somewhere else, so the texel gathers miss the caches: the worst case.
+* sphere: ``core.scene.analytic_sphere`` at a size with about N covered pixels (the rest is
+  background, left out by the coverage), seen from its camera, textures on its UVs: what the
+  render harness evaluates (coherent lookups, a coverage mask, the shading normal given).
+
+One core: the BLAS/OpenMP pools are set to one thread before numpy is imported and the process is
+pinned to one CPU (``os.sched_setaffinity``, as ``taskset -c``). Rates count the evaluated
+(covered) pixels. Prints, side by side from this run: pixels x lights per second with 1 and 4
+lights, the marginal rate of one more light ((t4 - t1)/3 per light) and the verdict per row: the
+4-light rate against the 5 M/s target (the 1-light rate against it is shown beside it).
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ if hasattr(os, "sched_setaffinity"):  # and one CPU (Linux), so nothing runs bes
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import argparse  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
@@ -42,9 +51,11 @@ from source_phong_addon.core.params import (  # noqa: E402
     SourceMaterial,
     TextureSlot,
 )
+from source_phong_addon.core.scene import analytic_sphere  # noqa: E402
 from source_phong_addon.core.texture import Texture  # noqa: E402
 
 TARGET = 5e6
+SPHERE_COVERAGE = math.pi * (1.0 / math.sqrt(15.0) / math.tan(math.radians(20.0))) ** 2 / 4.0  # of the square
 
 
 def materials(rng: np.random.Generator):
@@ -69,47 +80,65 @@ def materials(rng: np.random.Generator):
             ("+ rim, light/phong warp, envmap", full, textures, cube)]
 
 
+def random_gbuffer(rng: np.random.Generator, n: int) -> tuple[GBuffer, tuple[float, float, float], int]:
+    g = GBuffer(position=rng.uniform(-1, 1, (n, 3)), uv=rng.uniform(0, 1, (n, 2)),
+                vertex_normal=rng.normal(size=(n, 3)), tangent=rng.normal(size=(n, 3)), binormal_sign=np.ones(n))
+    return g, (0.0, -5.0, 1.0), n
+
+
+def sphere_gbuffer(n: int) -> tuple[GBuffer, tuple[float, float, float], int]:
+    side = round(math.sqrt(n / SPHERE_COVERAGE))  # the default camera: the sphere covers ~39% of the image
+    g, camera = analytic_sphere(side, side)
+    return g, camera.position, int((g.coverage > 0.5).sum())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pixels", type=int, default=1 << 19)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--pixels", type=int, default=1 << 19, help="evaluated pixels per G-buffer")
+    ap.add_argument("--repeat", type=int, default=5, help="best of this many runs")
+    ap.add_argument("--gbuffer", choices=("random", "sphere", "both"), default="both")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
-    n = args.pixels
-    normal = rng.normal(size=(n, 3))
-    g = GBuffer(position=rng.uniform(-1, 1, (n, 3)), uv=rng.uniform(0, 1, (n, 2)), vertex_normal=normal,
-                tangent=rng.normal(size=(n, 3)), binormal_sign=np.ones(n))
     lights = [Light("point", (3.0, 3.0, 3.0), position=(3.0, -2.0, 2.0)),
               Light("spot", (2.0, 2.0, 2.0), position=(-2.0, -3.0, 3.0), direction=(0.5, 0.6, -0.6),
                     inner_angle=0.4, outer_angle=1.0),
               Light("directional", (0.5, 0.5, 0.6), direction=(0.0, 0.3, -1.0)),
               Light("point", (1.0, 0.5, 0.2), position=(0.0, 4.0, -1.0), attenuation=(1.0, 0.1, 0.05))]
     cube = rng.uniform(0, 0.3, (6, 3))
+    gbuffers = []
+    if args.gbuffer in ("random", "both"):
+        gbuffers.append(("random",) + random_gbuffer(rng, args.pixels))
+    if args.gbuffer in ("sphere", "both"):
+        gbuffers.append(("sphere",) + sphere_gbuffer(args.pixels))
+    mats = materials(rng)
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else "?"
-    print(f"core.model.evaluate, {n} pixels, float64, one thread on CPU {cpus} (best of {args.repeat})")
-    print(f"{'material':34s} {'1 light':>12s} {'4 lights':>12s} {'marginal':>12s}   (pixel-light evaluations/s)"
-          f"   4 lights vs {TARGET / 1e6:.0f} M/s")
-    headline = []
-    for name, mat, textures, env in materials(rng):
-        times = {}
-        for count in (1, 4):
-            best = float("inf")
-            for _ in range(args.repeat):
-                t = time.perf_counter()
-                evaluate(mat, textures, g, (0.0, -5.0, 1.0), lights[:count], cube, envmap=env)
-                best = min(best, time.perf_counter() - t)
-            times[count] = best
-        r1, r4 = n / times[1], 4 * n / times[4]
-        marginal = 3 * n / max(times[4] - times[1], 1e-12)
-        headline.append(r4)
-        verdict = "meets" if r4 >= TARGET else "MISSES"
-        print(f"{name:34s} {r1 / 1e6:10.2f} M {r4 / 1e6:10.2f} M {marginal / 1e6:10.2f} M   {verdict}")
-    typical, worst = headline[1], min(headline)
-    for label, value in (("typical skin material (base + bump + exponent texture)", typical),
-                         ("slowest material (every per-light lookup: light warp, phong warp, rim)", worst)):
+    print(f"core.model.evaluate, float64, one thread on CPU {cpus}, best of {args.repeat}; "
+          f"M = million pixel-light evaluations per second")
+    print(f"{'G-buffer':8s} {'material':34s} {'1 light':>10s} {'4 lights':>10s} {'marginal':>10s}   "
+          f"verdict: 4 lights vs {TARGET / 1e6:.0f} M/s (1 light)")
+    worst = {}
+    for gname, g, eye, n in gbuffers:
+        for name, mat, textures, env in mats:
+            times = {}
+            for count in (1, 4):
+                best = float("inf")
+                for _ in range(args.repeat):
+                    t = time.perf_counter()
+                    evaluate(mat, textures, g, eye, lights[:count], cube, envmap=env)
+                    best = min(best, time.perf_counter() - t)
+                times[count] = best
+            r1, r4 = n / times[1], 4 * n / times[4]
+            marginal = 3 * n / max(times[4] - times[1], 1e-12)
+            worst[gname] = min(worst.get(gname, math.inf), r4)
+            v4 = "meets" if r4 >= TARGET else "MISSES"
+            v1 = "meets" if r1 >= TARGET else "misses"
+            print(f"{gname:8s} {name:34s} {r1 / 1e6:8.2f} M {r4 / 1e6:8.2f} M {marginal / 1e6:8.2f} M   "
+                  f"{v4} ({v1} with 1 light)")
+        print(f"{'':8s} {n} evaluated pixels")
+    for gname, value in worst.items():
         verdict = "meets" if value >= TARGET else "MISSES"
-        print(f"{label}, 4 lights: {value / 1e6:.2f} M pixel-light evaluations/s per core: {verdict} the "
-              f"{TARGET / 1e6:.0f} M/s target")
+        print(f"slowest material on the {gname} G-buffer, 4 lights: {value / 1e6:.2f} M pixel-light evaluations/s "
+              f"per core: {verdict} the {TARGET / 1e6:.0f} M/s target")
     return 0
 
 
