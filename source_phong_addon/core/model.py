@@ -48,7 +48,7 @@ WHITE = (1.0, 1.0, 1.0, 1.0)
 LIGHTWARP_V = 0.5  # spec Q9: tex1D on a 2D light warp; we read its middle row
 ZERO_LENGTH = 1e-12  # a vector shorter than this has no direction (numerics, not engine)
 TERMS = ("diffuse", "specular", "rim", "envmap", "selfillum")
-CHUNK = 32768  # pixels per block: keeps the temporaries in cache
+CHUNK = 16384  # pixels per block: keeps the temporaries in cache
 
 EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray]
 
@@ -444,12 +444,18 @@ class _Sampler:
         # Reduce huge coordinates first (indices are int64).
         if not np.abs(v).max(initial=0.0) < 1e9:
             v = np.clip(v, -1.0, 2.0) if self.clamp_t else v - np.floor(v)
-        y = (1.0 - v) * self.h - 0.5
+        y = 1.0 - v
+        y *= self.h
+        y -= 0.5
         y0 = np.floor(y)
-        fy = (y - y0).astype(np.float32)
+        y -= y0
+        fy = y.astype(np.float32)
         yi = y0.astype(np.int64)
-        ya = self._wrap(yi, self.h, self.clamp_t) * self.row_w
-        yb = self._wrap(yi + 1, self.h, self.clamp_t) * self.row_w
+        ya = self._wrap(yi, self.h, self.clamp_t)
+        ya *= self.row_w
+        yi += 1
+        yb = self._wrap(yi, self.h, self.clamp_t)
+        yb *= self.row_w
         return ya, yb, fy
 
     def columns(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -457,15 +463,16 @@ class _Sampler:
         # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
         if not np.abs(u).max(initial=0.0) < 1e9:
             u = np.clip(u, -1.0, 2.0) if self.clamp_s else u - np.floor(u)
-        x = u * self.w - 0.5
+        x = u * self.w
+        x -= 0.5
         x0 = np.floor(x)
-        fx = (x - x0).astype(np.float32)
+        x -= x0
+        fx = x.astype(np.float32)
         xi = x0.astype(np.int64)
         if self.clamp_s:
-            xj = np.clip(xi + 1, 0, self.w)
-        else:
-            xj = self._wrap(xi, self.w, False)
-        return xj, fx
+            xi += 1
+            return np.clip(xi, 0, self.w, out=xi), fx
+        return self._wrap(xi, self.w, False), fx
 
     def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
                  rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
@@ -527,7 +534,7 @@ def _uv_lookups(c: ShaderConstants, roles: Sequence[str]) -> tuple[str, ...]:
         c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
     wanted = {
         "base": True,
-        "bump": not c.fast,
+        "bump": not c.fast and not c.bamask,  # bamask: flat normal, base alpha mask
         "exponent": need_e,
         "selfillummask": c.selfillum is not None and not c.selfillum["fresnel"],
     }
@@ -732,21 +739,26 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], uv_samplers: S
         if c.bamask:
             nts = None  # lerp(2*bump - 1, (0,0,1), 1): flat
             mask = base_a
-        else:
-            nts = 2.0 * bump[:3] - 1.0  # not renormalised in tangent space (spec §2.2)
+        else:  # not renormalised in tangent space (spec §2.2); not needed when N is given
+            nts = 2.0 * bump[:3] - 1.0 if g.get("nx") is None else None
             mask = bump[3]
     if c.luminance_mask:  # spec §6 (later branches only): lerp(mask, luminance(base), ctrl)
         lum = 0.3 * base[0] + 0.59 * base[1] + 0.11 * base[2]
         mask = mask + (lum - mask) * c.luminance_mask
 
     # §7 step 3: N = normalize(S*n.x + T*n.y + Nv*n.z)
-    vnx = vny = vnz = None
-    if g.get("vnx") is not None:
-        vnx, vny, vnz, vbad = _normalize(g["vnx"], g["vny"], g["vnz"])
+    has_vn = g.get("vnx") is not None
+    unit_vn: list[tuple[np.ndarray, ...]] = []
+
+    def vertex_normal() -> tuple[np.ndarray, ...]:  # normalised when first needed (fallbacks, self-illum)
+        if not unit_vn:
+            unit_vn.append(_normalize(g["vnx"], g["vny"], g["vnz"]))
+        return unit_vn[0]
+
     if g.get("nx") is not None:
         nx, ny, nz, nbad = _normalize(g["nx"], g["ny"], g["nz"])
     elif nts is None:
-        nx, ny, nz, nbad = vnx, vny, vnz, vbad
+        nx, ny, nz, nbad = vertex_normal()
     else:
         if g.get("sx") is None:
             raise ValueError("G-buffer: applying the normal map needs tangent and binormal_sign (spec §2.2)")
@@ -773,7 +785,8 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], uv_samplers: S
             a += i_ * nts[2]
             comps.append(a)
         nx, ny, nz, nbad = _normalize(*comps, in_place=True)
-    if nbad.any() and vnx is not None:  # documented fallback 1: the vertex normal
+    if nbad.any() and has_vn:  # documented fallback 1: the vertex normal
+        vnx, vny, vnz, vbad = vertex_normal()
         nx, ny, nz = np.where(nbad, vnx, nx), np.where(nbad, vny, ny), np.where(nbad, vnz, nz)
         nbad = nbad & vbad
 
@@ -929,8 +942,8 @@ def _shade_block(c: ShaderConstants, tex: Mapping[str, _Sampler], uv_samplers: S
             mn, mx, ex = si["minmaxexp"]
             bias = mn / mx if mx != 0.0 else 0.0
             scale = 1.0 - bias
-            if vnx is not None:
-                ux, uy, uz = vnx, vny, vnz
+            if has_vn:
+                ux, uy, uz, _ = vertex_normal()
             else:
                 ux, uy, uz = nx, ny, nz
             s_fr = phong_pow(np.clip(ux * vx + uy * vy + uz * vz, 0.0, 1.0), ex) * scale + bias
@@ -1032,7 +1045,7 @@ def evaluate(
     flat = {k: v.reshape(count, -1) for k, v in inputs.items() if v is not None}
     covered = np.ones(count, dtype=bool) if gbuffer.coverage is None else gbuffer.coverage.reshape(count) > 0.5
     for arr in flat.values():
-        if not np.isfinite(arr).all():  # the per-pixel test only where something is wrong
+        if not np.isfinite(np.sum(arr)):  # non-finite if any value is (or if the sum overflows); then per pixel
             good = np.isfinite(arr).all(axis=1)
             if (covered & ~good).any():
                 warnings.append(f"{int((covered & ~good).sum())} G-buffer pixels have non-finite inputs; left out")
@@ -1043,32 +1056,44 @@ def evaluate(
     if "s" in flat and "b" not in flat and "bs" not in flat:
         flat["bs"] = np.ones((count, 1))  # binormal sign +1 when none is given
 
-    rgb = np.zeros((count, 3))
-    alpha = np.zeros(count)
-    normal = np.zeros((count, 3))
-    term_arrays = {name: np.zeros((count, 3)) for name in TERMS} if terms else None
+    blank = np.empty if every else np.zeros  # every pixel is written, or the rest stays 0
+    rgb = blank((count, 3))
+    alpha = blank(count)
+    normal = blank((count, 3))
+    term_arrays = {name: blank((count, 3)) for name in TERMS} if terms else None
     scratch = _Scratch()
     for start in range(0, m, CHUNK):
         # Cache-sized blocks; components are strided views of the (n, 3) inputs (no big copies).
         sel = slice(start, min(start + CHUNK, m)) if every else index[start:start + CHUNK]
-        g: dict[str, np.ndarray] = {"uv": flat["uv"][sel]}
-        p = flat["p"][sel]
+
+        def rows(key: str, sel: slice | np.ndarray = sel) -> np.ndarray:
+            return flat[key][sel] if every else np.take(flat[key], sel, axis=0)  # take: whole rows, fast
+
+        g: dict[str, np.ndarray] = {"uv": rows("uv")}
+        p = rows("p")
         g["px"], g["py"], g["pz"] = p[:, 0], p[:, 1], p[:, 2]
         for key in ("n", "vn", "s", "b"):
             if key in flat:
-                a = flat[key][sel]
+                a = rows(key)
                 g[key + "x"], g[key + "y"], g[key + "z"] = a[:, 0], a[:, 1], a[:, 2]
         if "bs" in flat:
-            g["bs"] = flat["bs"][sel, 0]
+            g["bs"] = rows("bs")[:, 0]
         block = _shade_block(c, samplers, uv_samplers, g, eye, lights, cube, env_cube, terms, scratch)
-        # Component by component: a (3, n) -> (n, 3) copy in one go runs 3-element inner loops.
         alpha[sel] = block["alpha"]
-        for i in range(3):
-            rgb[sel, i] = block["rgb"][i]
-            normal[sel, i] = block["normal"][i]
-            if term_arrays is not None:
-                for name in TERMS:
-                    term_arrays[name][sel, i] = block[name][i]
+        outputs = [(rgb, block["rgb"]), (normal, block["normal"])]
+        if term_arrays is not None:
+            outputs += [(term_arrays[name], block[name]) for name in TERMS]
+        for full, part in outputs:
+            # Component by component: a (3, n) -> (n, 3) copy in one go runs 3-element inner loops;
+            # scattered rows go as 24-byte items (np.put), much faster than fancy assignment.
+            if every:
+                for i in range(3):
+                    full[sel, i] = part[i]
+            else:
+                staged = scratch.get(("rows out",), (len(sel), 3), np.float64)
+                for i in range(3):
+                    staged[:, i] = part[i]
+                np.put(full.view("V24").reshape(count), sel, staged.view("V24").reshape(len(sel)))
     return ModelResult(
         rgb=rgb.reshape(shape + (3,)),
         alpha=alpha.reshape(shape),
