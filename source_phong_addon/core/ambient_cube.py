@@ -55,7 +55,7 @@ def sample_components(cube: np.ndarray, nx: np.ndarray, ny: np.ndarray, nz: np.n
         np.square(np.maximum(comp, 0.0, out=w[2 * axis, ...]), out=w[2 * axis, ...])
         np.square(np.minimum(comp, 0.0, out=w[2 * axis + 1, ...]), out=w[2 * axis + 1, ...])
     # An exact 0 component lands on the + face in the engine (n >= 0); its weight is 0 either way.
-    return np.tensordot(cube.T, w, axes=1)
+    return np.dot(cube.T, w)
 
 
 def sample_ambient_cube(cube: AmbientCube | np.ndarray, n: np.ndarray) -> np.ndarray:

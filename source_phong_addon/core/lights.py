@@ -112,20 +112,35 @@ def light_vectors(
         d = -light.unit_direction
         ones = np.ones_like(px)
         return d[0] * ones, d[1] * ones, d[2] * ones, ones
+    if np.ndim(px) == 0:  # one point: as a 1-element array (the arithmetic below is in place)
+        lx, ly, lz, att = light_vectors(light, *(np.reshape(np.asarray(c, dtype=np.float64), 1) for c in (px, py, pz)))
+        return lx[0], ly[0], lz[0], att[0]
+    # In place on the temporaries (same values as the plain expressions, fewer passes).
     dx = light.position[0] - px
     dy = light.position[1] - py
     dz = light.position[2] - pz
-    d2 = dx * dx + dy * dy + dz * dz
+    d2 = dx * dx
+    d2 += dy * dy
+    d2 += dz * dz
     d = np.sqrt(d2)
     with np.errstate(divide="ignore"):
-        inv = np.where(d > 0.0, 1.0 / d, 0.0)
-    lx, ly, lz = dx * inv, dy * inv, dz * inv
+        inv = np.divide(1.0, d)
+    at_light = ~(d > 0.0)
+    if at_light.any():
+        inv[at_light] = 0.0
+    dx *= inv
+    dy *= inv
+    dz *= inv
     a0, a1, a2 = light.attenuation
     if a0 == 0.0 and a1 == 0.0:  # the Blender mapping's inverse square: skip the sqrt terms
-        denom = a2 * d2
+        denom = np.multiply(a2, d2, out=d2)
     else:
-        denom = a0 + a1 * d + a2 * d2
-    att = 1.0 / np.maximum(denom, MIN_ATTENUATION_DENOMINATOR)  # spec §3 dist
+        denom = np.multiply(a1, d, out=d)
+        denom += a0
+        denom += a2 * d2
+    att = np.maximum(denom, MIN_ATTENUATION_DENOMINATOR, out=denom)  # spec §3 dist
+    np.divide(1.0, att, out=att)
+    lx, ly, lz = dx, dy, dz
     if light.type == "spot":
         att = att * spot_factor(light, -(lx * light.unit_direction[0] + ly * light.unit_direction[1]
                                          + lz * light.unit_direction[2]))

@@ -59,8 +59,19 @@ EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray]
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """spec §2.14: base textures are read through the sampler's sRGB decode (piecewise curve,
     spec Q5)."""
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.04045) + 0.055) / 1.055) ** 2.4)
+    return _srgb_to_linear_in_place(np.array(c, dtype=np.float64))
+
+
+def _srgb_to_linear_in_place(c: np.ndarray) -> np.ndarray:
+    """:func:`srgb_to_linear` of a float64 array, written over it."""
+    linear = c / 12.92
+    low = c <= 0.04045
+    np.maximum(c, 0.04045, out=c)
+    c += 0.055
+    c /= 1.055
+    np.power(c, 2.4, out=c)
+    np.copyto(c, linear, where=low)
+    return c
 
 
 def linear_to_srgb(c: np.ndarray) -> np.ndarray:
@@ -562,7 +573,10 @@ def _shared_samplers(samplers: Mapping[str, _Sampler]) -> list[_Sampler]:
 def _decode(tex: _Sampler | None, rgba: np.ndarray) -> np.ndarray:
     """spec §2.14: sRGB textures are decoded to linear by the sampler (alpha stays linear)."""
     if tex is not None and tex.colour_space == "sRGB":
-        return np.concatenate([srgb_to_linear(rgba[:3]), rgba[3:]], axis=0)
+        out = np.empty(rgba.shape)
+        out[...] = rgba  # float32 texels to float64: exact
+        _srgb_to_linear_in_place(out[:3])
+        return out
     return np.asarray(rgba)
 
 
