@@ -400,25 +400,39 @@ class _Sampler:
     rows touch fewer cache lines); each texture's values are the same float32 numbers.
     """
 
-    def __init__(self, tex: Texture, frame: int = 0, channels: int = 4) -> None:
-        img = np.asarray(tex.pixels[frame % tex.frames][..., :channels], dtype=np.float32)
-        self.h, self.w = int(img.shape[0]), int(img.shape[1])
+    def __init__(self, tex: Texture, frame: int = 0, channels: int = 4, tables: bool = True) -> None:
+        """``tables=False`` defers the tables to the first lookup (a texture only read through a
+        shared sampler never needs its own)."""
+        self._image = np.asarray(tex.pixels[frame % tex.frames][..., :channels], dtype=np.float32)
+        self.h, self.w = int(self._image.shape[0]), int(self._image.shape[1])
         self.channels = channels
         self.clamp_s, self.clamp_t = tex.clamp_s, tex.clamp_t
         self.colour_space = tex.colour_space
-        self.constant = img[0, 0].astype(np.float64) if self.h == self.w == 1 else None
-        if self.clamp_s:  # start index j = clip(x + 1, 0, w) into [t0, t0 .. t(w-1), t(w-1)]
+        self.constant = self._image[0, 0].astype(np.float64) if self.h == self.w == 1 else None
+        # start index j = clip(x + 1, 0, w) into [t0, t0 .. t(w-1), t(w-1)] when clamped, else x mod w
+        self.row_w = self.w + 1 if self.clamp_s else self.w
+        self.texels: np.ndarray | None = None
+        self.steps: np.ndarray | None = None
+        self.members: tuple[tuple[str, int, int], ...] = (("", 0, channels),)  # (role, first channel, channels)
+        if tables:
+            self._build()
+
+    def _build(self) -> None:
+        width = max(self.channels, 4)  # 16-byte rows: one of np.take's fast copies
+        self.texels = np.zeros((self.h * self.row_w, width), dtype=np.float32)
+        self.steps = np.zeros_like(self.texels)
+        self._write(self.texels, self.steps, 0)
+
+    def _write(self, texels: np.ndarray, steps: np.ndarray, first: int) -> None:
+        """This texture's texels and steps into columns first.. of the tables."""
+        img, channels = self._image, self.channels
+        if self.clamp_s:  # a copy of the edge texel on both sides
             padded = np.concatenate([img[:, :1], img, img[:, -1:]], axis=1)
             left, right = padded[:, :-1], padded[:, 1:]
-        else:  # start index x mod w; the neighbour wraps
+        else:  # the neighbour wraps
             left, right = img, np.roll(img, -1, axis=1)
-        self.row_w = left.shape[1]
-        width = max(channels, 4)  # 16-byte rows: one of np.take's fast copies
-        self.texels = np.zeros((self.h * self.row_w, width), dtype=np.float32)
-        self.texels[:, :channels] = left.reshape(-1, channels)
-        self.steps = np.zeros_like(self.texels)
-        self.steps[:, :channels] = (right - left).reshape(-1, channels)
-        self.members: tuple[tuple[str, int, int], ...] = (("", 0, channels),)  # (role, first channel, channels)
+        texels[:, first:first + channels] = left.reshape(-1, channels)
+        steps[:, first:first + channels] = (right - left).reshape(-1, channels)
 
     def lattice(self) -> tuple[int, int, bool, bool] | None:
         """What decides the texel coordinates of a lookup; None for a constant."""
@@ -437,8 +451,11 @@ class _Sampler:
             start += s.channels
         joint.members = tuple(members)
         joint.channels = start
-        joint.texels = np.concatenate([s.texels[:, :s.channels] for s in samplers.values()], axis=1)
-        joint.steps = np.concatenate([s.steps[:, :s.channels] for s in samplers.values()], axis=1)
+        # Written straight from the images: the members need no tables of their own.
+        joint.texels = np.empty((first.h * first.row_w, start), dtype=np.float32)
+        joint.steps = np.empty_like(joint.texels)
+        for (_, at, _), s in zip(members, samplers.values(), strict=True):
+            s._write(joint.texels, joint.steps, at)
         return joint
 
     @staticmethod
@@ -492,6 +509,8 @@ class _Sampler:
         ``offset`` (table rows) picks an image among several stacked in one table (cube faces)."""
         if self.constant is not None:
             return np.broadcast_to(self.constant[:, None], (self.channels, np.shape(u)[0]))
+        if self.texels is None:
+            self._build()
         xj, fx = self.columns(u)
         if rows is None and self.h > 1:
             rows = self.rows(v)
@@ -1037,7 +1056,8 @@ def evaluate(
     cube = as_cube_array(ambient_cube)
     tex = {role: _finite_texture(t) for role, t in textures.items() if t is not None}
     c = shader_constants(material, tex)
-    samplers = {role: _Sampler(t, channels=4 if role in ("base", "bump", "exponent") else 3)
+    # Tables on first use: textures read through a shared sampler need none of their own.
+    samplers = {role: _Sampler(t, channels=4 if role in ("base", "bump", "exponent") else 3, tables=False)
                 for role, t in tex.items() if role in c.roles and role != "envmap"}
     uv_samplers = _shared_samplers({role: samplers[role] for role in _uv_lookups(c, list(samplers))})
     warnings = list(c.warnings)
