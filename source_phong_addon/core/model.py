@@ -2,7 +2,8 @@
 
 ``evaluate`` follows spec §7 step by step (each step is marked ``# §7 step N``) on a G-buffer
 and returns linear RGB, alpha and, on request, each term. It is the ground truth every render is
-judged against, so it is float64 throughout (a 1e4 exponent loses the highlight in float32).
+judged against, so it is float64 wherever precision matters (a 1e4 exponent loses the highlight
+in float32): geometry, lights, Fresnel, the lobes and every sum.
 
 Where the engine is undefined or would produce NaN/Inf, the model makes a documented choice
 (docs/formats.md, "Numerics"):
@@ -19,7 +20,10 @@ Where the engine is undefined or would produce NaN/Inf, the model makes a docume
   texels are clamped to ±1e30 (inf included). G-buffer pixels with non-finite inputs are left out
   (rgb 0, alpha 0).
 * Textures are filtered as stored, in float32 (texel lerp), with coordinates and weights found in
-  float64; everything after the lookup is float64.
+  float64. A texel combined only with constants stays float32 (numpy keeps float32 for a Python
+  float operand: 2·bump − 1, the albedo tint lerp(1, base, e.g), the rim mask, 1 + factor·e.r,
+  mask·boost under a phong warp); its rounding (~6e-8) is far below the texel's own 1/255 step,
+  and the first product with a float64 term (a light, N·L, the ambient cube) is float64.
 * A zero-length shading normal (a bad normal map texel such as (128,128,128)): the engine's
   normalize gives NaN; the model falls back to the normalised interpolated vertex normal, then to
   V. A zero-length eye vector (camera on the surface) falls back to V = N.
