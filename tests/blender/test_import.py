@@ -332,3 +332,53 @@ def test_8bit_textures_are_byte_images_and_others_float(addon, empty_scene):
     back = np.empty(16, dtype=np.float32)
     hdr.pixels.foreach_get(back)
     assert np.allclose(np.sort(back), np.sort(px.ravel()))
+
+
+def test_shards_partition_the_files():
+    from source_phong_addon.commands.import_cmd import collect, shard_of
+
+    files = collect([SAMPLE_DIR])
+    for n in (1, 2, 3, len(files) + 2):
+        shares = [shard_of(files, k, n) for k in range(1, n + 1)]
+        assert sorted(f for s in shares for f in s) == sorted(files)  # every file once
+        assert max(map(len, shares)) - min(map(len, shares)) <= 1  # equal shares
+
+
+@pytest.mark.parametrize("shard", ["0/2", "3/2", "x"])
+def test_a_bad_shard_is_a_usage_error(tmp_path, shard):
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", str(SAMPLE_DIR), "--out",
+                          str(tmp_path / "x.blend"), "--shard", shard], capture_output=True, text=True, cwd=REPO,
+                         timeout=300)
+    assert run.returncode == 2 and "--shard" in run.stderr
+    assert not (tmp_path / "x.blend").exists()
+
+
+LIST_LIBRARY = """
+import bpy, json, sys
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+mats = sorted(m["source_phong_vmt"] for m in bpy.data.materials if "source_phong_vmt" in m)
+groups = sorted(g.name for g in bpy.data.node_groups)
+imgs = sorted((im.name, im.packed_file is not None) for im in bpy.data.images)
+print("RESULT" + json.dumps([mats, groups, imgs]))
+"""
+
+
+def test_two_jobs_give_the_library_one_job_gives(tmp_path):
+    """--jobs 2: shards imported by two processes and merged; shared groups and images stay one."""
+    libraries = []
+    for jobs in (1, 2):
+        out = tmp_path / f"lib{jobs}.blend"
+        run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", str(SAMPLE_DIR), "--out",
+                              str(out), "--jobs", str(jobs), "--json", "--quiet"], capture_output=True, text=True,
+                             cwd=REPO, timeout=600)
+        summary = json.loads(run.stdout[run.stdout.index("{"):])
+        assert summary["imported"] == len(SAMPLES) and not summary["failed"]
+        listed = subprocess.run([sys.executable, "-c", LIST_LIBRARY, str(out)], capture_output=True, text=True,
+                                cwd=REPO, timeout=300)
+        line = [ln for ln in listed.stdout.splitlines() if ln.startswith("RESULT")]
+        assert line, listed.stderr[-2000:]
+        libraries.append(json.loads(line[-1][6:]))
+    assert libraries[0] == libraries[1]
+    mats, groups, imgs = libraries[1]
+    assert len(mats) == len(SAMPLES) and all(packed for _, packed in imgs)
+    assert not [name for name, _ in imgs if name[-4:-3] == "." and name[-3:].isdigit()]  # no "x.001" copies
