@@ -8,10 +8,12 @@ it); images are shared through ``blender.images`` (one image per decoded file).
 from __future__ import annotations
 
 import json
+import os
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +37,16 @@ class ImportResult:
 
 def material_key(path: str | Path) -> str:
     """What identifies "the same file" across imports: its resolved path."""
-    return str(Path(path).resolve())
+    path = Path(os.path.abspath(path))
+    if path.is_symlink():
+        return str(path.resolve())
+    return str(_resolved_folder(str(path.parent)) / path.name)
+
+
+@lru_cache(maxsize=1024)
+def _resolved_folder(folder: str) -> Path:
+    # Resolving costs a system call per path component: a batch resolves each folder once.
+    return Path(folder).resolve()
 
 
 def find_imported(path: str | Path) -> Any | None:
@@ -154,7 +165,7 @@ def strongest_lights(scene: Any, at: tuple[float, float, float], limit: int = 4)
 
 
 def prefetch(paths: Iterable[Path], *, roots: Sequence[str | Path] = (), game: str | Path | None = None,
-             profile: str = "sdk2013-mp", ahead: int = 4) -> Iterator[tuple[Path, Future]]:
+             profile: str = "sdk2013-mp", ahead: int = 8) -> Iterator[tuple[Path, Future]]:
     """Each path with its ``core.ingest.load`` (read, resolve, decode) running on a background
     thread, at most ``ahead`` files before the caller: a batch decodes the next textures while
     it builds the nodes of this material (``load`` is bpy-free; only this thread calls it)."""

@@ -382,3 +382,19 @@ def test_two_jobs_give_the_library_one_job_gives(tmp_path):
     mats, groups, imgs = libraries[1]
     assert len(mats) == len(SAMPLES) and all(packed for _, packed in imgs)
     assert not [name for name, _ in imgs if name[-4:-3] == "." and name[-3:].isdigit()]  # no "x.001" copies
+
+
+def test_the_same_file_through_symlinks_updates_one_material(empty_scene, tmp_path):
+    import bpy
+
+    from source_phong_addon.blender.importer import import_vmt, material_key
+
+    real = SAMPLE_DIR / "constant_exponent.vmt"
+    (tmp_path / "folder_link").symlink_to(SAMPLE_DIR, target_is_directory=True)
+    (tmp_path / "file_link.vmt").symlink_to(real)
+    name = import_vmt(real, lights=[]).material.name  # an update replaces the datablock, keeping its name
+    for alias in (tmp_path / "folder_link" / real.name, tmp_path / "file_link.vmt"):
+        assert material_key(alias) == material_key(real) == str(real.resolve())
+        again = import_vmt(alias, lights=[])
+        assert again.updated and again.material.name == name
+    assert sum("source_phong_vmt" in m for m in bpy.data.materials) == 1
