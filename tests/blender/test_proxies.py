@@ -133,8 +133,10 @@ def test_animated_texture_samples_one_frame_atlas(imported):
     assert np.array_equal(np.rint(atlas * 255), np.rint(tex.pixels.reshape(23 * h, w, 4) * 255))
 
 @pytest.mark.render
-@pytest.mark.parametrize("clamp_s, clamp_t", [(False, False), (True, False), (True, True)])
-def test_frame_atlas_lookup_renders_the_chosen_frame_exactly(empty_scene, render_cycles, clamp_s, clamp_t):
+@pytest.mark.parametrize("engine, clamp_s, clamp_t", [("cycles", False, False), ("cycles", True, False),
+                                                      ("cycles", True, True), ("eevee", False, True)])
+def test_frame_atlas_lookup_renders_the_chosen_frame_exactly(empty_scene, render_cycles, render_eevee, engine,
+                                                             clamp_s, clamp_t):
     """The atlas lookup at frame k is core.texture.sample of frame k, wrapping or clamping inside
     the frame (UVs from -0.3 to 1.3 cross every frame edge): nothing bleeds from the neighbours."""
     import bpy
@@ -164,8 +166,9 @@ def test_frame_atlas_lookup_renders_the_chosen_frame_exactly(empty_scene, render
     cam_obj.location = (0.0, 0.0, 2.0)
     empty_scene.collection.objects.link(cam_obj)
     empty_scene.camera = cam_obj
-    got = render_cycles(empty_scene, size=size)[..., :3]
+    got = (render_cycles if engine == "cycles" else render_eevee)(empty_scene, size=size)[..., :3]
     centres = (np.arange(size) + 0.5) / size
     u, v = np.meshgrid(centres, 1.0 - centres)  # row 0 at the top
     want = sample(dataclasses.replace(tex, pixels=texels[k:k + 1]), np.stack([u, v], -1) * 1.6 - 0.3)[..., :3]
-    assert np.abs(got - want).max() < 2e-6
+    tolerance = 2e-6 if engine == "cycles" else 1e-3  # EEVEE's beauty is half float (blender_headless.md)
+    assert np.abs(got - want).max() < tolerance  # a texel step is 1/255 = 4e-3; a wrong frame ~0.5
