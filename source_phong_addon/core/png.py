@@ -1,10 +1,10 @@
 """8-bit RGBA -> PNG file bytes, fast: what Blender packs for textures from 8-bit VTF formats.
 
-Why our own writer: Blender 4.2 ships no Python OpenImageIO, and Blender's own packing encodes
-with adaptive row filters (~60 Mpixel/s here, most of a batch import). A PNG is three chunks
-around one zlib stream, so the stdlib's zlib (which releases the GIL: encodes run in threads
-beside node building) does it all: filter type 0 (none) on every row and compression level 1
-give ~40 Mpixel/s per core and files smaller than Blender's own (the corpus: 21 MB vs 38 MB).
+Why our own writer: Blender 4.2 ships no Python OpenImageIO, and ``Image.pack()`` encodes on the
+calling thread at ~16 Mpixel/s here (it was most of a batch import). A PNG is three chunks around
+one zlib stream, so the stdlib's zlib (which releases the GIL: encodes run in threads beside node
+building) does it all: filter type 0 (none) on every row and compression level 1 give
+~40 Mpixel/s per core and files the size of Blender's own (the corpus: 19.3 MB vs 20.5 MB).
 """
 
 from __future__ import annotations
