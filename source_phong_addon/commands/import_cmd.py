@@ -134,8 +134,8 @@ def _store_images(out: Path, how: str) -> None:
             continue
         folder.mkdir(parents=True, exist_ok=True)
         name = bpy.path.clean_name(image.name)
-        if image.packed_file is not None and image.source == "FILE":
-            target = folder / (name + "." + (image.file_format.lower().replace("open_exr", "exr") or "png"))
+        if image.packed_file is not None and image.source == "FILE":  # a packed PNG (blender.images)
+            target = folder / (name + ".png")
             target.write_bytes(image.packed_file.data)
             image.unpack(method="REMOVE")
         else:

@@ -46,13 +46,18 @@ def test_operator_imports_every_sample_and_reuses_materials(addon, empty_scene):
     assert len(names) == len(set(names))
 
 
-def test_import_assigns_to_the_selected_object(addon, empty_scene):
-    bpy = addon
-    mesh = bpy.data.meshes.new("m")
-    obj = bpy.data.objects.new("o", mesh)
-    empty_scene.collection.objects.link(obj)
+def _selected_mesh(bpy, scene):
+    """An empty mesh object, active and selected: what "assign" imports to."""
+    obj = bpy.data.objects.new("o", bpy.data.meshes.new("m"))
+    scene.collection.objects.link(obj)
     bpy.context.view_layer.objects.active = obj
     obj.select_set(True)
+    return obj
+
+
+def test_import_assigns_to_the_selected_object(addon, empty_scene):
+    bpy = addon
+    obj = _selected_mesh(bpy, empty_scene)
     from source_phong_addon.blender.importer import import_vmt
 
     result = import_vmt(SAMPLES[0], assign=True)
@@ -251,11 +256,7 @@ def test_operator_imports_a_whole_folder_the_corpus(addon, empty_scene, corpus):
 
 def test_operator_assigns_and_uses_the_requested_mode(addon, empty_scene):
     bpy = addon
-    mesh = bpy.data.meshes.new("m")
-    obj = bpy.data.objects.new("o", mesh)
-    empty_scene.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
+    obj = _selected_mesh(bpy, empty_scene)
     res = bpy.ops.import_scene.source_phong_vmt(filepath=str(SAMPLES[0]), assign=True, mode="BLENDER")
     assert res == {"FINISHED"}
     assert obj.active_material is not None and obj.active_material["source_phong_mode"] == "BLENDER"

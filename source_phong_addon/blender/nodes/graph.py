@@ -43,6 +43,11 @@ def is_const(v: Value) -> bool:
     return isinstance(v, (int, float, tuple))
 
 
+def _is_end(t: Value) -> bool:
+    """A lerp factor of exactly 0 or 1: the lerp is one of its ends, no node."""
+    return is_const(t) and not isinstance(t, tuple) and t in (0.0, 1.0)
+
+
 def _vec(v: Value) -> Value:
     if isinstance(v, (int, float)):
         return (float(v),) * 3
@@ -131,11 +136,8 @@ class Graph:
 
     def lerp(self, a: Value, b: Value, t: Value) -> Value:
         """(1 - t) a + t b, scalar: one Mix node (Cycles' SVM cost grows with the node count)."""
-        if is_const(t):
-            if t == 0.0:
-                return a
-            if t == 1.0:
-                return b
+        if _is_end(t):
+            return a if t == 0.0 else b
         if is_const(a) and is_const(b) and is_const(t):
             return float(a) + (float(b) - float(a)) * float(t)
         n = self.node("ShaderNodeMix", data_type="FLOAT", clamp_factor=False)
@@ -206,11 +208,8 @@ class Graph:
 
     def vlerp(self, a: Value, b: Value, t: Value) -> Value:
         """a + (b - a) t with a scalar t."""
-        if is_const(t):
-            if t == 0.0:
-                return a
-            if t == 1.0:
-                return b
+        if _is_end(t):
+            return a if t == 0.0 else b
         if is_const(a) and is_const(b) and is_const(t):
             return tuple(x + (y - x) * float(t) for x, y in zip(_vec(a), _vec(b), strict=True))
         n = self.node("ShaderNodeMix", data_type="VECTOR", clamp_factor=False)  # one node, not three

@@ -117,6 +117,25 @@ def _new_group(name: str, inputs: list[tuple[str, str]], outputs: list[tuple[str
     return tree, Graph(tree)
 
 
+_TAP_OUTPUTS = [("T00", "NodeSocketVector"), ("T10", "NodeSocketVector"), ("T01", "NodeSocketVector"),
+                ("T11", "NodeSocketVector"), ("Fx", "NodeSocketFloat"), ("Fy", "NodeSocketFloat")]
+
+
+def _lattice(g: Graph, uv: Value, w: int, h: int) -> tuple[Any, Value, Value]:
+    """The bilinear's start texel p0 = floor(uv * size - 0.5) at ``uv`` and its weights fx, fy."""
+    p = _vnode(g, "MULTIPLY_ADD", uv, (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
+    p0 = _vnode(g, "FLOOR", p)
+    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    return p0, fx, fy
+
+
+def _clamp_index(g: Graph, idx: Any, w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
+    """A texel index clamped into the texture on the clamped axes (a free axis gets +-1e9: untouched)."""
+    lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
+    hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
+    return _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", idx, lo), hi)
+
+
 def _taps_group(w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
     """Shared per (size, clamp): UV -> the 4 texel-centre coordinates and the weights fx, fy.
     Groups keep each material small (build time); both engines inline them."""
@@ -126,22 +145,16 @@ def _taps_group(w: int, h: int, clamp_s: bool, clamp_t: bool) -> Any:
     tree = bpy.data.node_groups.get(name)
     if tree is not None:
         return tree
-    vec, flt = "NodeSocketVector", "NodeSocketFloat"
-    tree, g = _new_group(name, [("UV", vec)], [("T00", vec), ("T10", vec), ("T01", vec), ("T11", vec),
-                                               ("Fx", flt), ("Fy", flt)])
+    tree, g = _new_group(name, [("UV", "NodeSocketVector")], _TAP_OUTPUTS)
     inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
-    p = _vnode(g, "MULTIPLY_ADD", inp.outputs[0], (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
-    p0 = _vnode(g, "FLOOR", p)
-    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    p0, fx, fy = _lattice(g, inp.outputs[0], w, h)
     scale = (1.0 / w, 1.0 / h, 0.0)
     mixed = (clamp_s or clamp_t) and not (clamp_s and clamp_t)
-    lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
-    hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
     i = 0
     for dy in (0, 1):
         for dx in (0, 1):
             if mixed:  # one clamped axis: clamp that index here, let REPEAT wrap the other
-                idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", _vnode(g, "ADD", p0, (dx, dy, 0.0)), lo), hi)
+                idx = _clamp_index(g, _vnode(g, "ADD", p0, (dx, dy, 0.0)), w, h, clamp_s, clamp_t)
                 vec_out = _vnode(g, "MULTIPLY_ADD", idx, scale, (0.5 / w, 0.5 / h, 0.0))
             else:
                 vec_out = _vnode(g, "MULTIPLY_ADD", p0, scale, ((dx + 0.5) / w, (dy + 0.5) / h, 0.0))
@@ -162,13 +175,9 @@ def _frame_taps_group(w: int, h: int, frames: int, clamp_s: bool, clamp_t: bool)
     tree = bpy.data.node_groups.get(name)
     if tree is not None:
         return tree
-    vec, flt = "NodeSocketVector", "NodeSocketFloat"
-    tree, g = _new_group(name, [("UV", vec), ("Frame", flt)],
-                         [("T00", vec), ("T10", vec), ("T01", vec), ("T11", vec), ("Fx", flt), ("Fy", flt)])
+    tree, g = _new_group(name, [("UV", "NodeSocketVector"), ("Frame", "NodeSocketFloat")], _TAP_OUTPUTS)
     inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
-    p = _vnode(g, "MULTIPLY_ADD", inp.outputs[0], (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
-    p0 = _vnode(g, "FLOOR", p)
-    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    p0, fx, fy = _lattice(g, inp.outputs[0], w, h)
     # texel centre of frame row j in the atlas: ((frames - 1 - Frame) * h + j + 0.5) / (frames * h)
     row0 = g.madd(inp.outputs[1], -float(h), (frames - 1) * h + 0.5)
     scale = (1.0 / w, 1.0 / (frames * h), 0.0)
@@ -177,10 +186,8 @@ def _frame_taps_group(w: int, h: int, frames: int, clamp_s: bool, clamp_t: bool)
     for dy in (0, 1):
         for dx in (0, 1):
             idx = _vnode(g, "ADD", p0, (float(dx), float(dy), 0.0)) if (dx or dy) else p0
-            if clamp_s or clamp_t:  # a free axis gets the range +-1e9: untouched
-                lo = (0.0 if clamp_s else -1e9, 0.0 if clamp_t else -1e9, 0.0)
-                hi = (w - 1.0 if clamp_s else 1e9, h - 1.0 if clamp_t else 1e9, 0.0)
-                idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", idx, lo), hi)
+            if clamp_s or clamp_t:
+                idx = _clamp_index(g, idx, w, h, clamp_s, clamp_t)
             if not (clamp_s and clamp_t):  # i - n * floor(i / n): exact on integers
                 wrap = (1e9 if clamp_s else float(w), 1e9 if clamp_t else float(h), 1.0)
                 idx = _vnode(g, "WRAP", idx, wrap, (0.0, 0.0, 0.0))
@@ -247,9 +254,7 @@ def cube(g: Graph, atlas: Any, R: Value) -> Value:
     w, h6 = (int(v) for v in atlas.size)
     h = h6 // 6
     face, u, v = cube_face_coordinates(g, R)
-    p = _vnode(g, "MULTIPLY_ADD", g.combine(u, v, 0.0), (float(w), float(h), 0.0), (-0.5, -0.5, 0.0))
-    p0 = _vnode(g, "FLOOR", p)
-    fx, fy, _ = g.separate(_vnode(g, "SUBTRACT", p, p0))
+    p0, fx, fy = _lattice(g, g.combine(u, v, 0.0), w, h)
     # atlas row of face f, D3D row r: f * h + r (images.cube_atlas)
     offset = g.combine(0.5 / w, g.madd(face, 1.0 / 6.0, 0.5 / h6), 0.0)
     scale = (1.0 / w, 1.0 / h6, 0.0)
@@ -257,7 +262,7 @@ def cube(g: Graph, atlas: Any, R: Value) -> Value:
     for dy in (0, 1):
         for dx in (0, 1):
             idx = _vnode(g, "ADD", p0, (float(dx), float(dy), 0.0)) if (dx or dy) else p0
-            idx = _vnode(g, "MINIMUM", _vnode(g, "MAXIMUM", idx, (0.0, 0.0, 0.0)), (w - 1.0, h - 1.0, 0.0))
+            idx = _clamp_index(g, idx, w, h, True, True)
             taps.append(_tap(g, atlas, _vnode(g, "MULTIPLY_ADD", idx, scale, offset), "EXTEND")[0])
     c00, c10, c01, c11 = taps
     return _mix_vec(g, _mix_vec(g, c00, c10, fx), _mix_vec(g, c01, c11, fx), fy)
