@@ -29,12 +29,14 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from .errors import SourcePhongError
+
 __all__ = ["GameFileSystem", "Located", "PathEscapeError", "normalise_path"]
 
 _DRIVE = re.compile(r"^[A-Za-z]:")
 
 
-class PathEscapeError(ValueError):
+class PathEscapeError(SourcePhongError):
     """A path that would leave the search roots (absolute, drive letter, ``..``)."""
 
     def __init__(self, path: str, reason: str) -> None:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import SourcePhongError
 from .oiio import openimageio
 from .params import ColourSpace
 from .texture import Texture
@@ -29,12 +30,11 @@ __all__ = ["IMAGE_EXTENSIONS", "ImageError", "load_texture", "read_image"]
 IMAGE_EXTENSIONS = (".tga", ".png", ".dds", ".exr", ".tif", ".tiff")
 
 
-class ImageError(ValueError):
+class ImageError(SourcePhongError):
     """An image that cannot be read; names the file and the reason."""
 
     def __init__(self, path: str, reason: str) -> None:
-        super().__init__(f"{path}: cannot read image: {reason}")
-        self.path = path
+        super().__init__(f"cannot read image: {reason}", path)
         self.reason = reason
 
 

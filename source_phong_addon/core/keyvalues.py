@@ -32,6 +32,8 @@ import re
 from bisect import bisect_right
 from dataclasses import dataclass, field
 
+from .errors import SourcePhongError
+
 __all__ = ["KVDocument", "KVNode", "VMTSyntaxError", "decode", "parse"]
 
 TOKEN_LIMIT = 4095  # KEYVALUES_TOKEN_SIZE - 1
@@ -52,19 +54,16 @@ _TOKEN = re.compile(
 _OPEN, _CLOSE, _STR = 1, 2, 3
 
 
-class VMTSyntaxError(ValueError):
+class VMTSyntaxError(SourcePhongError):
     """A malformed VMT: ``file:line:col: expected ...``."""
 
     def __init__(self, path: str, line: int, column: int, expected: str, found: str | None = None):
-        self.path = path
-        self.line = line
-        self.column = column
         self.expected = expected
         self.found = found
-        msg = f"{path}:{line}:{column}: expected {expected}"
+        msg = f"expected {expected}"
         if found is not None:
             msg += f", found {found}"
-        super().__init__(msg)
+        super().__init__(msg, path, line, column)
 
 
 @dataclass(slots=True)

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import SourcePhongError
 from .params import ColourSpace
 from .texture import Texture
 
@@ -148,12 +149,11 @@ _TAG_HIGH_RES = b"\x30\x00\x00"
 _RES_NO_DATA = 0x02  # resource flag: the 4 bytes are the value, no data block elsewhere
 
 
-class VTFError(ValueError):
+class VTFError(SourcePhongError):
     """A VTF that is refused or cannot be decoded; names the file and the reason."""
 
     def __init__(self, path: str, reason: str) -> None:
-        super().__init__(f"{path}: invalid VTF: {reason}")
-        self.path = path
+        super().__init__(f"invalid VTF: {reason}", path)
         self.reason = reason
 
 
