@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
 
+from .param_table import FRESNEL_RANGES_DEFAULT, float_default, vec3_default
+
 Vec3 = tuple[float, float, float]
 
 ColourSpace = Literal["sRGB", "raw"]
@@ -64,8 +66,8 @@ class Rim:
     """spec §2.10: rim light constants (all default when rim is off)."""
 
     enabled: bool = False
-    exponent: float = 4.0  # max($rimlightexponent, 1)
-    boost: float = 1.0  # scales only the ambient-cube part
+    exponent: float = float_default("$rimlightexponent")  # max($rimlightexponent, 1)
+    boost: float = float_default("$rimlightboost")  # scales only the ambient-cube part
     mask: float = 0.0  # rimMaskCtl: lerp factor toward exponent-texture alpha; 0 = off
 
 
@@ -73,8 +75,8 @@ class Rim:
 class EnvMap:
     """spec §2.11 (skin path): envmap constants."""
 
-    tint: Vec3 = (1.0, 1.0, 1.0)
-    fresnel: float = 0.0  # $envmapfresnel
+    tint: Vec3 = vec3_default("$envmaptint")
+    fresnel: float = float_default("$envmapfresnel")
     normalmap_alpha_mask: bool = False  # $normalmapalphaenvmapmask
     scale: float = 1.0  # ENV_MAP_SCALE of the profile (spec §2.12)
 
@@ -83,9 +85,19 @@ class EnvMap:
 class SelfIllum:
     """spec §2.9."""
 
-    tint: Vec3 = (1.0, 1.0, 1.0)
+    tint: Vec3 = vec3_default("$selfillumtint")
     fresnel: bool = False
-    fresnel_min_max_exp: Vec3 = (0.0, 1.0, 1.0)
+    fresnel_min_max_exp: Vec3 = vec3_default("$selfillumfresnelminmaxexp")
+
+
+@dataclass(frozen=True)
+class Detail:
+    """spec §2.9, §2.14: the detail texture (role "detail") and how TextureCombine blends it."""
+
+    scale: float = float_default("$detailscale")  # UV scale relative to the base texture
+    blend_mode: int = 0  # $detailblendmode (TextureCombine mode; 0 = mod2x)
+    blend_factor: float = float_default("$detailblendfactor")
+    tint: Vec3 = vec3_default("$detailtint")
 
 
 @dataclass(frozen=True)
@@ -116,12 +128,14 @@ class SourceMaterial:
     phong: bool  # the skin (Phong) path runs: $phong and the WantsSkinShader gate (spec §0)
     fastpath: bool = False  # FASTPATH_NOBUMP (spec §1.2)
     exponent: Exponent = Exponent("texture", 150.0)
-    boost: float = 1.0
-    fresnel_ranges: Vec3 = (0.0, 0.5, 1.0)
-    tint: Vec3 | None = (1.0, 1.0, 1.0)  # None: albedo tint lerp(1, base, e.g) (spec §2.6)
+    boost: float = float_default("$phongboost")
+    fresnel_ranges: Vec3 = FRESNEL_RANGES_DEFAULT
+    tint: Vec3 | None = vec3_default("$phongtint")  # None: albedo tint lerp(1, base, e.g) (spec §2.6)
     basemap_alpha_phong_mask: bool = False  # bamask: mask = base alpha, normal flat
     invert_phong_mask: bool = False  # inverts only the envmap mask (spec §5)
-    half_lambert: bool = True  # forced on in SDK 2013; profiles of later branches may turn it off
+    # spec §0: the skin path (phong True) forces half-Lambert (the rd profile may turn it off,
+    # §6); the plain VertexLitGeneric path uses $halflambert (default off: Lambert)
+    half_lambert: bool = True
     luminance_phong_mask: float = 0.0  # later branches only (spec §6); 0 in SDK 2013
     rim: Rim = Rim()
     envmap: EnvMap | None = None  # None: no CUBEMAP combo
@@ -129,9 +143,15 @@ class SourceMaterial:
     blend_tint_by_base_alpha: bool = False
     blend_tint_color_over_base: float = 0.0
     color: Vec3 = (1.0, 1.0, 1.0)  # M.rgb = gamma table of $color * $color2 (linear)
-    alpha: float = 1.0  # M.a = clamp($alpha, 0, 1)
+    alpha: float = float_default("$alpha")  # M.a = clamp($alpha, 0, 1)
+    # opacity (spec §2.12): none of translucent / alpha_test / additive set means OPAQUE (alpha 1)
     alpha_test: bool = False
     translucent: bool = False
+    additive: bool = False  # $additive: output added to the framebuffer, not alpha-blended
+    alpha_test_reference: float = float_default("$alphatestreference")
+    nocull: bool = False  # $nocull: back faces drawn; otherwise culled
+    vertex_alpha: bool = False  # $vertexalpha (never read by the skin shader, spec §1.1)
+    detail: Detail | None = None  # None: no DETAILTEXTURE combo
     textures: Mapping[str, TextureSlot] = field(default_factory=lambda: MappingProxyType({}))
     params: Mapping[str, Param] = field(default_factory=lambda: MappingProxyType({}))
     warnings: tuple[str, ...] = ()

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import MappingProxyType
 
+from .param_table import float_default, runtime_defaults, vec3_default
 from .params import (
     ROLE_COLOUR_SPACE,
     EnvMap,
@@ -107,20 +108,7 @@ _VEC3 = {
     "$selfillumfresnelminmaxexp",
     "$detailtint",
 }
-_RUNTIME_DEFAULTS: dict[str, float | tuple[float, ...]] = {
-    "$phongboost": 1.0,
-    "$phongfresnelranges": (0.0, 0.5, 1.0),
-    "$phongtint": (1.0, 1.0, 1.0),
-    "$rimlightexponent": 4.0,
-    "$rimlightboost": 1.0,
-    "$envmaptint": (1.0, 1.0, 1.0),
-    "$envmapfresnel": 0.0,
-    "$selfillumtint": (1.0, 1.0, 1.0),
-    "$selfillumfresnelminmaxexp": (0.0, 1.0, 1.0),
-    "$color": (1.0, 1.0, 1.0),
-    "$color2": (1.0, 1.0, 1.0),
-    "$alpha": 1.0,
-}
+_RUNTIME_DEFAULTS = runtime_defaults()  # spec §1.0, from the parameter table
 _ONEBITALPHA, _EIGHTBITALPHA = 0x1000, 0x2000
 
 
@@ -303,9 +291,9 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
             warn("$phongexponent overrides the exponent texture's red channel (spec §2.5)")
 
     # --- boost, Fresnel ranges, tint (spec §2.6, §7) ---
-    boost = v.float("$phongboost", 1.0)
-    ranges = v.vec3("$phongfresnelranges", (0.0, 0.5, 1.0))
-    tint: Vec3 | None = v.vec3("$phongtint", (1.0, 1.0, 1.0))
+    boost = v.float("$phongboost", float_default("$phongboost"))
+    ranges = v.vec3("$phongfresnelranges", vec3_default("$phongfresnelranges"))
+    tint: Vec3 | None = v.vec3("$phongtint", vec3_default("$phongtint"))
     if tint == (0.0, 0.0, 0.0):
         tint = None if albedo_map else (1.0, 1.0, 1.0)  # "[0 0 0]" means unset (spec §4.8)
     elif tint[0] < 0:
@@ -332,8 +320,8 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
     if rim_on:
         rim = Rim(
             True,
-            max(v.float("$rimlightexponent", 4.0), 1.0),
-            v.float("$rimlightboost", 1.0),
+            max(v.float("$rimlightexponent", float_default("$rimlightexponent")), 1.0),
+            v.float("$rimlightboost", float_default("$rimlightboost")),
             v.float("$rimmask", 0.0) if (has_exp and v.flag("$rimmask")) else 0.0,
         )
         if v.flag("$rimmask") and not has_exp:
@@ -385,8 +373,8 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
     envmap = None
     if has("envmap"):
         envmap = EnvMap(
-            v.vec3("$envmaptint", (1.0, 1.0, 1.0)),
-            v.float("$envmapfresnel", 0.0),
+            v.vec3("$envmaptint", vec3_default("$envmaptint")),
+            v.float("$envmapfresnel", float_default("$envmapfresnel")),
             v.flag("$normalmapalphaenvmapmask"),
             prof.env_map_scale,
         )
@@ -399,16 +387,16 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
     selfillum = None
     if selfillum_on:
         selfillum = SelfIllum(
-            v.vec3("$selfillumtint", (1.0, 1.0, 1.0)),
+            v.vec3("$selfillumtint", vec3_default("$selfillumtint")),
             v.flag("$selfillumfresnel"),
-            v.vec3("$selfillumfresnelminmaxexp", (0.0, 1.0, 1.0)),
+            v.vec3("$selfillumfresnelminmaxexp", vec3_default("$selfillumfresnelminmaxexp")),
         )
 
     # --- $color, $alpha (spec §2.8, §2.14) ---
-    c1 = v.vec3("$color", (1.0, 1.0, 1.0))
-    c2 = v.vec3("$color2", (1.0, 1.0, 1.0))
+    c1 = v.vec3("$color", vec3_default("$color"))
+    c2 = v.vec3("$color2", vec3_default("$color2"))
     color = tuple(gamma_to_linear_table(a * b) for a, b in zip(c1, c2, strict=True))
-    alpha = min(max(v.float("$alpha", 1.0), 0.0), 1.0)
+    alpha = min(max(v.float("$alpha", float_default("$alpha")), 0.0), 1.0)
 
     # --- unsupported / unknown keys ---
     if is_vlg:
@@ -481,7 +469,7 @@ def resolve(mat: EvaluatedMaterial, fs=None) -> SourceMaterial:
         envmap=envmap,
         selfillum=selfillum,
         blend_tint_by_base_alpha=blendtint,
-        blend_tint_color_over_base=v.float("$blendtintcoloroverbase", 0.0),
+        blend_tint_color_over_base=v.float("$blendtintcoloroverbase", float_default("$blendtintcoloroverbase")),
         color=color,  # type: ignore[arg-type]
         alpha=alpha,
         alpha_test=v.flag("$alphatest"),

@@ -1,0 +1,69 @@
+"""The parameter table: one row per parameter, defaults shared with SourceMaterial and the
+resolver, and docs/parameters.md generated from it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from source_phong_addon.core import param_table
+from source_phong_addon.core.param_table import PARAMETERS, by_name, default, proxy_target, runtime_defaults
+from source_phong_addon.core.params import EnvMap, Rim, SelfIllum, SourceMaterial
+from source_phong_addon.core.resolve import read_material
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
+
+
+def test_each_parameter_once_in_lower_case():
+    names = [p.name for p in PARAMETERS]
+    assert len(names) == len(set(names))
+    assert all(n.startswith("$") and n == n.lower() for n in names)
+
+
+def test_every_row_cites_the_spec_and_names_a_known_feature():
+    for p in PARAMETERS:
+        assert p.spec.startswith("§"), p.name
+        assert p.feature in ("", "phong_exponent_factor", "luminance_phong_mask", "disable_half_lambert"), p.name
+
+
+def test_source_material_defaults_come_from_the_table():
+    m = SourceMaterial("x.vmt", "vertexlitgeneric", "sdk2013-mp", True)
+    assert m.boost == default("$phongboost") == 1.0
+    assert m.fresnel_ranges == default("$phongfresnelranges") == (0.0, 0.5, 1.0)  # spec §1.1
+    assert m.tint == default("$phongtint") and m.alpha == default("$alpha")
+    assert m.alpha_test_reference == default("$alphatestreference")
+    assert Rim().exponent == default("$rimlightexponent") == 4.0 and Rim().boost == default("$rimlightboost")
+    assert EnvMap().tint == default("$envmaptint") and EnvMap().fresnel == default("$envmapfresnel")
+    assert SelfIllum().fresnel_min_max_exp == default("$selfillumfresnelminmaxexp") == (0.0, 1.0, 1.0)
+
+
+def test_resolver_lists_the_table_runtime_defaults(tmp_path):
+    vmt = tmp_path / "materials" / "m.vmt"
+    vmt.parent.mkdir()
+    vmt.write_text('VertexLitGeneric { "$basetexture" "b" "$bumpmap" "n" "$phong" "1" }')
+    m = read_material(vmt)
+    for name, value in runtime_defaults().items():
+        assert m.params[name].value == value and m.params[name].source == "default (runtime)", name
+
+
+def test_proxy_targets_read_the_table():
+    assert proxy_target("$phongtint") == ("vector", (1.0, 1.0, 1.0))
+    assert proxy_target("$phongboost") == ("float", (1.0,))
+    assert proxy_target("$basetexture") is None and proxy_target("$nosuchvar") is None
+
+
+def test_feature_rows_name_their_profiles():
+    assert param_table.profiles_of(by_name("$phongexponentfactor")) == ("sdk2013-mp",)
+    assert param_table.profiles_of(by_name("$phongdisablehalflambert")) == ("rd",)
+    assert len(param_table.profiles_of(by_name("$phongboost"))) == 3
+
+
+def test_docs_parameters_md_is_current():
+    assert DOCS.read_text() == param_table.markdown(), (
+        "docs/parameters.md is stale: python -m source_phong_addon.core.param_table --markdown > docs/parameters.md"
+    )
+
+
+def test_markdown_cli(capsys):
+    assert param_table.main(["--markdown"]) == 0
+    assert capsys.readouterr().out == param_table.markdown()
+    assert param_table.main([]) == 2
