@@ -11,7 +11,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["DEFAULT_PROFILE", "PROFILES", "Profile", "get_profile"]
+from .errors import SourcePhongError
+
+__all__ = ["DEFAULT_PROFILE", "PROFILES", "Profile", "UnknownProfileError", "get_profile"]
+
+
+class UnknownProfileError(SourcePhongError, KeyError):
+    """A profile name that is not in ``PROFILES`` (a KeyError too, for lookups)."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.message
 
 
 @dataclass(frozen=True)
@@ -73,9 +82,10 @@ DEFAULT_PROFILE = "sdk2013-mp"
 
 
 def get_profile(profile: str | Profile) -> Profile:
+    """``profile`` itself, or the profile of that name; ``UnknownProfileError`` for another name."""
     if isinstance(profile, Profile):
         return profile
     try:
         return PROFILES[profile]
     except KeyError:
-        raise KeyError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}") from None
+        raise UnknownProfileError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}") from None

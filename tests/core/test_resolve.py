@@ -5,10 +5,19 @@ from __future__ import annotations
 import math
 import struct
 
+import numpy as np
 import pytest
 
 from source_phong_addon.core.filesystem import GameFileSystem
-from source_phong_addon.core.resolve import gamma_to_linear_table, read_material, resolve
+from source_phong_addon.core.params import Detail
+from source_phong_addon.core.resolve import (
+    apply_texture_rules,
+    gamma_to_linear_table,
+    read_material,
+    resolve,
+    shader_model,
+)
+from source_phong_addon.core.texture import Texture
 from source_phong_addon.core.vmt import read_vmt
 
 
@@ -105,7 +114,10 @@ def test_fastpath_nobump():
 
 
 def _vtf_header(flags: int) -> bytes:
-    return b"VTF\0" + struct.pack("<IIIHHI", 7, 2, 80, 4, 4, flags) + bytes(60)
+    """A valid 4x4 RGBA8888 VTF 7.2 (one mip, no low-res image) with ``flags``."""
+    head = struct.pack("<4sIIIHHIHH4x3f4xfiBiBBH", b"VTF\0", 7, 2, 80, 4, 4, flags, 1, 0,
+                       0.0, 0.0, 0.0, 1.0, 0, 1, -1, 0, 0, 1)
+    return head.ljust(80, b"\0") + bytes(4 * 4 * 4)
 
 
 def test_fastpath_with_lightwarp_depends_on_base_translucency(tmp_path):
@@ -217,3 +229,122 @@ def test_every_corpus_vmt_resolves_for_every_profile(corpus):
     for profile in ("sdk2013-sp", "rd"):
         for path in sorted(corpus.rglob("*.vmt"))[:60]:
             assert read_material(path, profile=profile).profile == profile
+
+
+# --- engine rules of resolution (spec §0, §2.9, §2.12, §6) ------------------------------------------
+
+
+def test_plain_vertexlitgeneric_path_is_lambert_unless_halflambert():
+    # spec §0: the plain path sets HALFLAMBERT from $halflambert; the skin path forces it on
+    plain = mat('"$phong" "1" "$basetexture" "b"')
+    assert not plain.phong and plain.half_lambert is False
+    assert mat('"$phong" "1" "$basetexture" "b" "$halflambert" "1"').half_lambert is True
+    assert mat('"$basetexture" "b"').half_lambert is False
+    skin = mat(BUMP + ' "$halflambert" "0"')
+    assert skin.phong and skin.half_lambert is True and warned(skin, "ignored by the Phong path")
+
+
+def test_rd_profile_half_lambert_and_luminance_mask():
+    # spec §6: $phongdisablehalflambert turns the skin path's half-Lambert off; luminance mask on
+    rd = mat(BUMP + ' "$phongdisablehalflambert" "1" "$basemapluminancephongmask" "1"', profile="rd")
+    assert rd.half_lambert is False and rd.luminance_phong_mask == 1.0 and not rd.unsupported
+    assert mat(BUMP + ' "$phongdisablehalflambert" "0"', profile="rd").half_lambert is True
+    # the combo belongs to the Phong path: the plain path still follows $halflambert
+    plain = mat('"$basetexture" "b" "$halflambert" "1" "$phongdisablehalflambert" "1"', profile="rd")
+    assert plain.half_lambert is True
+    assert mat(BUMP + ' "$phongexponentfactor" "3"', profile="rd").exponent.factor == 0.0
+
+
+@pytest.mark.parametrize(
+    ("shader", "model", "warning"),
+    [
+        ("VertexLitGeneric", "vertexlitgeneric", None),
+        ("UnlitGeneric", "unlitgeneric", None),
+        ("LightmappedGeneric", "unlitgeneric", "recognised but not modelled: drawn as UnlitGeneric"),
+        ("Refract", "unlitgeneric", "recognised but not modelled: drawn as UnlitGeneric"),
+        ("MyCustomShader", "unlitgeneric", "not a shader this add-on knows: drawn as UnlitGeneric"),
+    ],
+)
+def test_shader_choice_is_marked_and_never_silently_phong(shader, model, warning):
+    m = mat(BUMP, shader=shader)
+    assert m.shader == shader.lower() and shader_model(m.shader) == model
+    assert m.phong is (model == "vertexlitgeneric")
+    if warning is None:
+        assert not warned(m, "drawn as UnlitGeneric")
+    else:
+        assert warned(m, warning)
+
+
+def test_unlitgeneric_resolves_opacity_and_detail_not_phong_keys():
+    m = mat('"$basetexture" "b" "$translucent" "1" "$detail" "d" "$phongboost" "3"', shader="UnlitGeneric")
+    assert m.translucent and m.detail is not None and not m.phong
+    assert "$translucent" not in m.unsupported and "$detail" not in m.unsupported
+    assert "$phongboost" in m.unsupported
+
+
+def test_opacity_fields_and_defaults():
+    m = mat(BUMP)
+    assert (m.translucent, m.alpha_test, m.additive, m.nocull, m.vertex_alpha) == (False,) * 5
+    assert m.alpha_test_reference == 0.5
+    m = mat(BUMP + ' "$alphatest" "1" "$alphatestreference" ".3" "$additive" "1" "$nocull" "1" "$vertexalpha" "1"')
+    assert m.alpha_test and m.alpha_test_reference == pytest.approx(0.3)
+    assert m.additive and m.nocull and m.vertex_alpha
+    assert warned(m, "$vertexalpha is requested in the vertex format but never read")
+    assert not {"$additive", "$nocull", "$vertexalpha", "$alphatestreference"} & set(m.unsupported)
+
+
+def test_detail_constants_and_defaults():
+    assert mat(BUMP).detail is None
+    d = mat(BUMP + ' "$detail" "d"').detail
+    assert d == Detail(scale=4.0, blend_mode=0, blend_factor=1.0, tint=(1.0, 1.0, 1.0))
+    d = mat(BUMP + ' "$detail" "d" "$detailscale" "8" "$detailblendmode" "5" "$detailblendfactor" ".25" '
+            '"$detailtint" "[1 .5 0]"').detail
+    assert d == Detail(8.0, 5, 0.25, (1.0, 0.5, 0.0))
+
+
+def _tex(role: str, alpha: float = 1.0, flags: int = 0, source: str = "materials/x.vtf", stand_in=False):
+    px = np.full((1, 2, 2, 4), (1.0, 1.0, 1.0, alpha), dtype=np.float32)
+    return Texture("x", role, "sRGB", px, source_file=source, flags=flags, stand_in=stand_in)
+
+
+SELFILLUM = BUMP + ' "$selfillum" "1"'
+
+
+@pytest.mark.parametrize(
+    ("extra", "base", "cleared"),
+    [
+        ("", _tex("base"), True),  # opaque VTF: no alpha flags
+        ("", _tex("base", flags=0x2000), False),  # EIGHTBITALPHA
+        ("", _tex("base", flags=0x1000), False),  # ONEBITALPHA
+        ("", None, True),  # no base texture: not translucent
+        ("", _tex("base", flags=0x2000, stand_in=True), True),  # the error texture is opaque
+        ("", _tex("base", alpha=0.5, source="materials/x.tga"), False),  # loose image with alpha
+        ("", _tex("base", source="materials/x.tga"), True),
+        (' "$selfillumfresnel" "1"', _tex("base"), False),
+        (' "$selfillummask" "m"', _tex("base"), False),
+    ],
+)
+def test_opaque_base_clears_selfillum(extra, base, cleared):
+    # spec §2.9 first bullet: InitSkin_DX9 clears SELFILLUM on an opaque base without fresnel/mask
+    m = mat(SELFILLUM + extra)
+    assert m.selfillum is not None
+    textures = {} if base is None else {"base": base}
+    out = apply_texture_rules(m, textures)
+    assert (out.selfillum is None) is cleared
+    if cleared:
+        assert out.params["$selfillum"].value == 0.0 and "opaque" in out.params["$selfillum"].source
+        assert warned(out, "$selfillum is cleared")
+    else:
+        assert out is m
+
+
+def test_opaque_base_clears_basealphaenvmapmask():
+    m = mat(BUMP + ' "$envmap" "e" "$basealphaenvmapmask" "1"')
+    out = apply_texture_rules(m, {"base": _tex("base")})
+    assert out.params["$basealphaenvmapmask"].value == 0.0 and out.selfillum is None
+    assert apply_texture_rules(m, {"base": _tex("base", flags=0x2000)}) is m
+
+
+def test_texture_rules_change_nothing_without_selfillum():
+    m = mat(BUMP)
+    assert apply_texture_rules(m, {"base": _tex("base")}) is m
