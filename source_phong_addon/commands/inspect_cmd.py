@@ -8,9 +8,13 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import Any
 
 from .. import cli
+from ..core.filesystem import GameFileSystem
 from ..core.params import SourceMaterial
+from ..core.resolve import apply_texture_rules, shader_model
+from ..core.textures import MissingMode, TextureSet, load_texture_set
 
 HELP = "show the engine-effective parameters, Phong constants and textures of a VMT"
 
@@ -33,13 +37,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=sorted(PROFILES),
         help=f"engine branch and settings (default {DEFAULT_PROFILE})",
     )
+    parser.add_argument(
+        "--missing",
+        default="error",
+        choices=("error", "neutral"),
+        help="what a missing texture binds: the engine's error texture (default) or the neutral stand-in",
+    )
 
 
 def _num(x: float) -> float | None:
     return None if isinstance(x, float) and (math.isnan(x) or math.isinf(x)) else x
 
 
-def _jsonable(value):
+def _jsonable(value: object) -> object:
     if isinstance(value, tuple):
         return [_num(float(c)) for c in value]
     if isinstance(value, float):
@@ -47,45 +57,32 @@ def _jsonable(value):
     return value
 
 
-def texture_report(material: SourceMaterial, fs) -> tuple[list[dict], list[str]]:
-    """One entry per bound texture: path, found, format, size, role (+ where it was found)."""
-    try:
-        from ..core.textures import load_textures  # the texture loader, when present
-    except ImportError:
-        load_textures = None
-    loaded: dict = {}
-    warnings: list[str] = []
-    if load_textures is not None:
-        loaded, warnings = load_textures(material, fs)
+def texture_report(
+    material: SourceMaterial, fs: GameFileSystem, missing: MissingMode = "error"
+) -> tuple[list[dict[str, Any]], TextureSet]:
+    """One entry per bound texture (role, path, found, format, size, file, stand_in), and the
+    loaded set (its ``missing`` lists each missing file by role)."""
+    loaded = load_texture_set(material, fs, missing=missing)
+    absent = {m.role: m for m in loaded.missing}
     out = []
     for role, slot in material.textures.items():
-        tex = loaded.get(role)
-        entry = {"role": role, "path": slot.path, "colour_space": slot.colour_space}
-        if tex is not None:
-            entry.update(
-                found=not tex.stand_in,
-                format=tex.format or None,
-                size=list(tex.size) if not tex.stand_in else None,
-                file=tex.source_file or None,
-            )
-        else:
-            located = None
-            try:
-                located = fs.locate(f"materials/{slot.path}.vtf")
-            except ValueError as exc:  # PathEscapeError
-                warnings.append(f"{role} texture {slot.path!r} refused: {exc}")
-            if located is None and load_textures is None and slot.path != "env_cubemap":
-                warnings.append(
-                    f"{role} texture {slot.path!r} not found in the search paths; the engine binds a stand-in"
-                )
-            entry.update(found=located is not None, format=None, size=None, file=located)
+        tex = loaded.textures[role]
+        entry: dict[str, Any] = {"role": role, "path": slot.path, "colour_space": slot.colour_space}
+        stand_in = absent[role].stand_in if role in absent else ("env_cubemap" if tex.stand_in else None)
+        entry.update(
+            found=not tex.stand_in,
+            format=None if tex.stand_in else (tex.format or None),
+            size=None if tex.stand_in else list(tex.size),
+            file=tex.source_file or None,
+            stand_in=stand_in,
+        )
         out.append(entry)
-    return out, warnings
+    return out, loaded
 
 
-def material_payload(material: SourceMaterial) -> dict:
+def material_payload(material: SourceMaterial) -> dict[str, Any]:
     """The resolved-material part of the JSON (no file-system lookups): used for golden files."""
-    e = material.exponent
+    e, d = material.exponent, material.detail
     return {
         "shader": material.shader,
         "profile": material.profile,
@@ -105,6 +102,24 @@ def material_payload(material: SourceMaterial) -> dict:
                 "mask": material.rim.mask,
             },
         },
+        "shading": {
+            "model": shader_model(material.shader),
+            "half_lambert": material.half_lambert,
+            "luminance_phong_mask": material.luminance_phong_mask,
+            "selfillum": material.selfillum is not None,
+            "detail": None if d is None else {
+                "scale": d.scale, "blend_mode": d.blend_mode, "blend_factor": d.blend_factor, "tint": list(d.tint),
+            },
+        },
+        "opacity": {
+            "alpha": material.alpha,
+            "translucent": material.translucent,
+            "alpha_test": material.alpha_test,
+            "alpha_test_reference": material.alpha_test_reference,
+            "additive": material.additive,
+            "nocull": material.nocull,
+            "vertex_alpha": material.vertex_alpha,
+        },
         "textures": [
             {"role": role, "path": slot.path, "colour_space": slot.colour_space}
             for role, slot in material.textures.items()
@@ -114,16 +129,19 @@ def material_payload(material: SourceMaterial) -> dict:
     }
 
 
-def payload(material: SourceMaterial, fs) -> dict:
-    """The ``inspect --json`` object (schema: docs/inspect.md)."""
-    out = material_payload(material)
-    textures, tex_warnings = texture_report(material, fs)
+def payload(material: SourceMaterial, fs: GameFileSystem, missing: MissingMode = "error") -> dict[str, Any]:
+    """The ``inspect --json`` object (schema: docs/inspect.md), after the init-time texture rules."""
+    textures, loaded = texture_report(material, fs, missing)
+    out = material_payload(apply_texture_rules(material, loaded.textures))
     out["textures"] = textures
-    out["warnings"] += [w for w in tex_warnings if w not in out["warnings"]]
+    out["missing_textures"] = [
+        {"role": m.role, "path": m.path, "reason": m.reason, "stand_in": m.stand_in} for m in loaded.missing
+    ]
+    out["warnings"] += [w for w in loaded.warnings if w not in out["warnings"]]
     return out
 
 
-def _text(p: dict, path: str) -> str:
+def _text(p: dict[str, Any], path: str) -> str:
     ph = p["phong"]
     lines = [f"{path}: {p['shader']} ({p['profile']})"]
     if ph["enabled"]:
@@ -139,10 +157,28 @@ def _text(p: dict, path: str) -> str:
             lines.append(f"  rim: exponent {r['exponent']}, boost {r['boost']}, mask {r['mask']}")
     else:
         lines.append("  phong: off")
+    sh, op = p["shading"], p["opacity"]
+    lines.append(
+        f"  shading: {sh['model']}, {'half-Lambert' if sh['half_lambert'] else 'Lambert'}"
+        + (", self-illumination" if sh["selfillum"] else "")
+        + (f", detail mode {sh['detail']['blend_mode']}" if sh["detail"] else "")
+    )
+    blend = [k for k in ("translucent", "alpha_test", "additive") if op[k]]
+    lines.append(
+        f"  opacity: {' + '.join(blend) if blend else 'opaque'}"
+        + (f" (reference {op['alpha_test_reference']})" if op["alpha_test"] else "")
+        + (", no culling" if op["nocull"] else "")
+    )
     for t in p["textures"]:
-        state = "found" if t["found"] else "MISSING"
-        extra = f" {t['format']} {t['size'][0]}x{t['size'][1]}" if t.get("size") else ""
-        lines.append(f"  {t['role']:<13} {t['path']} [{state}{extra}]")
+        if t["found"]:
+            state = "found" + (f" {t['format']} {t['size'][0]}x{t['size'][1]}" if t.get("size") else "")
+        elif t["stand_in"] == "env_cubemap":
+            state = "map cubemap: stand-in"
+        else:
+            state = f"MISSING: {'error texture' if t['stand_in'] == 'error' else 'neutral stand-in'}"
+        lines.append(f"  {t['role']:<13} {t['path']} [{state}]")
+    for m in p["missing_textures"]:
+        lines.append(f"  missing {m['role']}: {m['path']} ({m['reason']})")
     for name, prm in p["params"].items():
         lines.append(f"  {name} = {prm['value']}   ({prm['source']})")
     lines += [f"  warning: {w}" for w in p["warnings"]]
@@ -152,8 +188,7 @@ def _text(p: dict, path: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.filesystem import GameFileSystem
-    from ..core.keyvalues import VMTSyntaxError
+    from ..core.errors import SourcePhongError
     from ..core.resolve import read_material
 
     path = Path(args.path)
@@ -162,12 +197,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         fs = GameFileSystem.for_vmt(path, roots=args.root, game=args.game)
         material = read_material(path, fs=fs, profile=args.profile)
-    except VMTSyntaxError as exc:
+    except SourcePhongError as exc:
         cli.emit(args, {"error": str(exc), "path": str(path)}, f"error: {exc}")
         return cli.EXIT_FAILED
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError) as exc:  # an unreadable file, or a --root that is no search root
         cli.emit(args, {"error": str(exc), "path": str(path)}, f"error: {args.path}: {exc}")
         return cli.EXIT_FAILED
-    p = payload(material, fs)
+    p = payload(material, fs, args.missing)
     cli.emit(args, p, _text(p, str(path)))
     return cli.EXIT_OK

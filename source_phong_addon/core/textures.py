@@ -10,11 +10,22 @@ For a texture slot with path ``p`` (normalised, no extension) the candidates are
 
 Each file is searched through the whole ``GameFileSystem`` before the next candidate, so a VTF
 in a VPK beats a TGA in a loose folder. The slot's role gives the colour space (spec §2.14,
-``params.ROLE_COLOUR_SPACE``). A missing, refused or undecodable texture gives a warning and
-the engine's stand-in (spec §1.1): bump → flat normal (127, 127, 255)/255 with alpha 1;
-exponent and every other role → white (TEXTURE_WHITE); envmap → black, i.e. no reflection
-(the engine would show its error texture there; black is the neutral choice), as a 1×1 cubemap.
-Nothing here raises for bad data.
+``params.ROLE_COLOUR_SPACE``).
+
+A missing, refused or undecodable texture gives a warning, a ``MissingTexture`` entry and a
+substitute, chosen by ``missing``:
+
+- ``"error"`` (default): what the engine binds for a texture it cannot find, whatever the role —
+  its error texture, a 32×32 checker of 4×4-texel squares, magenta (255, 0, 255, 255) and black
+  with alpha 128, magenta at texel (0, 0), no mips (``CTextureManager::Init``:
+  ``CreateCheckerboardTexture(m_pErrorTexture, 4, color, color2)`` in the engine's
+  materialsystem/texturemanager.cpp; the spec does not cover it). As a cubemap, every face.
+- ``"neutral"``: the stand-ins of an *unset* slot (spec §1.1): bump → flat normal
+  (127, 127, 255)/255 with alpha 1; exponent and every other role → white (TEXTURE_WHITE);
+  envmap → black, i.e. no reflection, as a 1×1 cubemap.
+
+``$envmap env_cubemap`` names the map's nearest cubemap, which only exists in a map: it always
+gets the neutral (black) stand-in and is not a missing file. Nothing here raises for bad data.
 
 Decoded pixels are cached per (source file location, mtime): a batch decodes each file once,
 and the arrays are shared read-only between the Textures built from them.
@@ -24,7 +35,9 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -33,23 +46,89 @@ from .filesystem import GameFileSystem, Located, PathEscapeError, normalise_path
 from .params import ROLE_COLOUR_SPACE, ColourSpace, SourceMaterial
 from .texture import Texture, solid
 
-__all__ = ["DEFAULT_CACHE", "TextureCache", "load_texture", "load_textures", "stand_in"]
+__all__ = [
+    "DEFAULT_CACHE",
+    "MissingMode",
+    "MissingTexture",
+    "TextureCache",
+    "TextureSet",
+    "error_texture",
+    "load_texture",
+    "load_texture_set",
+    "load_textures",
+    "stand_in",
+]
 
+MissingMode = Literal["error", "neutral"]
 FLAT_NORMAL = (127 / 255, 127 / 255, 1.0, 1.0)  # TEXTURE_NORMALMAP_FLAT (spec §1.1 $bumpmap)
 WHITE = (1.0, 1.0, 1.0, 1.0)  # TEXTURE_WHITE (spec §1.1 $phongexponenttexture, §2.14)
 BLACK = (0.0, 0.0, 0.0, 1.0)
+ERROR_SIZE = 32  # ERROR_TEXTURE_SIZE
+ERROR_CHECKER = 4  # the checker bit: squares of 4×4 texels
+ERROR_MAGENTA = (1.0, 0.0, 1.0, 1.0)  # color2 (255, 0, 255, 255)
+ERROR_BLACK = (0.0, 0.0, 0.0, 128 / 255)  # color1 (0, 0, 0, 128)
+
+
+@dataclass(frozen=True)
+class MissingTexture:
+    """A texture the material names that could not be bound, and what was bound instead."""
+
+    role: str
+    path: str  # the engine path searched: "materials/<path>.vtf"
+    reason: Literal["not found", "undecodable", "refused"]
+    stand_in: MissingMode  # "error": the engine's error texture; "neutral": the unset-slot stand-in
+    message: str  # the warning, naming the file(s) tried
+
+
+@dataclass(frozen=True)
+class TextureSet:
+    """``load_texture_set``'s result: role -> Texture, warnings, and the missing files by role."""
+
+    textures: Mapping[str, Texture]
+    warnings: tuple[str, ...]
+    missing: tuple[MissingTexture, ...]
+
+
+def _as_cube(tex: Texture) -> Texture:
+    cube = np.broadcast_to(tex.pixels[:, None], (tex.frames, 6, *tex.pixels.shape[1:]))
+    return Texture(tex.path, tex.role, tex.colour_space, cube[:, 0], format=tex.format, stand_in=True,
+                   cube_faces=cube)
 
 
 def stand_in(role: str, path: str = "") -> Texture:
-    """The engine's substitute texture for ``role`` (see the module docstring)."""
+    """The neutral substitute for an unset ``role`` (see the module docstring)."""
     cs = ROLE_COLOUR_SPACE.get(role, "raw")
     if role == "bump":
         return solid(path, role, cs, FLAT_NORMAL)
     if role == "envmap":
-        tex = solid(path, role, cs, BLACK)
-        cube = np.broadcast_to(tex.pixels[:, None], (1, 6, 1, 1, 4))
-        return Texture(path, role, cs, cube[:, 0], format="stand-in", stand_in=True, cube_faces=cube)
+        return _as_cube(solid(path, role, cs, BLACK))
     return solid(path, role, cs, WHITE)
+
+
+def _error_pixels() -> np.ndarray:
+    i = np.arange(ERROR_SIZE)
+    dark = ((i[:, None] & ERROR_CHECKER) ^ (i[None, :] & ERROR_CHECKER)) != 0  # [y, x]
+    px = np.where(dark[..., None], np.float32(ERROR_BLACK), np.float32(ERROR_MAGENTA)).astype(np.float32)
+    px = px.reshape(1, ERROR_SIZE, ERROR_SIZE, 4)
+    px.flags.writeable = False
+    return px
+
+
+_ERROR_PIXELS = _error_pixels()
+
+
+def error_texture(role: str, path: str = "") -> Texture:
+    """The engine's error texture bound in ``role`` (see the module docstring)."""
+    tex = Texture(path, role, ROLE_COLOUR_SPACE.get(role, "raw"), _ERROR_PIXELS, format="error", stand_in=True)
+    return _as_cube(tex) if role == "envmap" else tex
+
+
+def _substitute(role: str, path: str, missing: MissingMode) -> Texture:
+    if missing == "error":
+        return error_texture(role, path)
+    if missing == "neutral":
+        return stand_in(role, path)
+    raise ValueError(f"missing must be 'error' or 'neutral', not {missing!r}")
 
 
 @dataclass(frozen=True)
@@ -141,11 +220,26 @@ def load_texture(
     fs: GameFileSystem,
     colour_space: ColourSpace | None = None,
     cache: TextureCache | None = DEFAULT_CACHE,
+    *,
+    missing: MissingMode = "error",
 ) -> tuple[Texture, list[str]]:
     """One texture slot: (Texture, warnings). Never raises for missing or bad data."""
+    tex, warnings, _ = _load_one(path, role, fs, colour_space, cache, missing)
+    return tex, warnings
+
+
+def _load_one(
+    path: str,
+    role: str,
+    fs: GameFileSystem,
+    colour_space: ColourSpace | None,
+    cache: TextureCache | None,
+    missing: MissingMode,
+) -> tuple[Texture, list[str], MissingTexture | None]:
     cs: ColourSpace = colour_space or ROLE_COLOUR_SPACE.get(role, "raw")
     warnings: list[str] = []
     shown = path or "<empty>"
+    bound = "the engine's error texture" if missing == "error" else "the neutral stand-in"
     try:
         if not path.strip():
             raise PathEscapeError(path, "empty path")
@@ -157,62 +251,97 @@ def load_texture(
                 f"{role}: 'env_cubemap' is the map's nearest cubemap, bound at run time; "
                 "using a stand-in (no reflection)"
             )
-            return stand_in(role, norm), warnings
+            return stand_in(role, norm), warnings, None
         cands = _candidates(norm)
     except PathEscapeError as exc:
-        warnings.append(f"{role}: texture path {shown!r} refused ({exc.reason}); using the engine's stand-in")
-        return stand_in(role, path), warnings
+        text = f"{role}: texture path {shown!r} refused ({exc.reason}); using {bound}"
+        return _substitute(role, path, missing), [text], MissingTexture(role, shown, "refused", missing, text)
 
     for cand in cands:
-        hit = fs.find(cand)
-        if hit is None:
-            continue
-        key = (hit.location, hit.mtime)
-        dec = cache.get(key) if cache is not None else None
-        if dec is None:
-            try:
-                dec = _decode(hit, fs)
-            except (vtf.VTFError, images.ImageError) as exc:
-                warnings.append(f"{role}: {exc}")
-                continue
-            if dec is None:
-                warnings.append(f"{role}: {hit.location} could not be read")
-                continue
-            if cache is not None:
-                cache.put(key, dec)
-        tex = Texture(
-            path=norm,
-            role=role,
-            colour_space=cs,
-            pixels=dec.pixels,
-            source_file=hit.location,
-            format=dec.format,
-            clamp_s=dec.clamp_s,
-            clamp_t=dec.clamp_t,
-            flags=dec.flags,
-            srgb=dec.srgb,
-            cube_faces=dec.cube,
-        )
-        if role == "envmap" and dec.cube is None:
-            warnings.append(f"{role}: {hit.location} is not a cubemap (no ENVMAP flag)")
-        return tex, warnings
+        tex = _load_candidate(cand, norm, role, cs, fs, cache, warnings)
+        if tex is not None:
+            return tex, warnings, None
 
+    reason: Literal["not found", "undecodable"] = "undecodable" if warnings else "not found"
     what = "could not be decoded" if warnings else "not found"
-    warnings.append(
-        f"{role}: texture 'materials/{norm}.vtf' {what} (also tried "
-        f"{', '.join(images.IMAGE_EXTENSIONS)}); using the engine's stand-in"
+    text = (f"{role}: texture 'materials/{norm}.vtf' {what} (also tried "
+            f"{', '.join(images.IMAGE_EXTENSIONS)}); using {bound}")
+    warnings.append(text)
+    entry = MissingTexture(role, f"materials/{norm}.vtf", reason, missing, text)
+    return _substitute(role, norm, missing), warnings, entry
+
+
+def _load_candidate(
+    cand: str,
+    norm: str,
+    role: str,
+    cs: ColourSpace,
+    fs: GameFileSystem,
+    cache: TextureCache | None,
+    warnings: list[str],
+) -> Texture | None:
+    """One candidate file decoded (through the cache), or None (with a warning if it is bad)."""
+    hit = fs.find(cand)
+    if hit is None:
+        return None
+    key = (hit.location, hit.mtime)
+    dec = cache.get(key) if cache is not None else None
+    if dec is None:
+        try:
+            dec = _decode(hit, fs)
+        except (vtf.VTFError, images.ImageError) as exc:
+            warnings.append(f"{role}: {exc}")
+            return None
+        if dec is None:
+            warnings.append(f"{role}: {hit.location} could not be read")
+            return None
+        if cache is not None:
+            cache.put(key, dec)
+    if role == "envmap" and dec.cube is None:
+        warnings.append(f"{role}: {hit.location} is not a cubemap (no ENVMAP flag)")
+    return Texture(
+        path=norm,
+        role=role,
+        colour_space=cs,
+        pixels=dec.pixels,
+        source_file=hit.location,
+        format=dec.format,
+        clamp_s=dec.clamp_s,
+        clamp_t=dec.clamp_t,
+        flags=dec.flags,
+        srgb=dec.srgb,
+        cube_faces=dec.cube,
     )
-    return stand_in(role, norm), warnings
+
+
+def load_texture_set(
+    material: SourceMaterial,
+    fs: GameFileSystem,
+    cache: TextureCache | None = DEFAULT_CACHE,
+    *,
+    missing: MissingMode = "error",
+) -> TextureSet:
+    """Every texture slot of ``material``, with the missing files by role. Never raises for bad data."""
+    out: dict[str, Texture] = {}
+    warnings: list[str] = []
+    absent: list[MissingTexture] = []
+    for role, slot in material.textures.items():
+        tex, warn, entry = _load_one(slot.path, role, fs, slot.colour_space or None, cache, missing)
+        out[role] = tex
+        warnings.extend(warn)
+        if entry is not None:
+            absent.append(entry)
+    return TextureSet(out, tuple(warnings), tuple(absent))
 
 
 def load_textures(
-    material: SourceMaterial, fs: GameFileSystem, cache: TextureCache | None = DEFAULT_CACHE
+    material: SourceMaterial,
+    fs: GameFileSystem,
+    cache: TextureCache | None = DEFAULT_CACHE,
+    *,
+    missing: MissingMode = "error",
 ) -> tuple[dict[str, Texture], list[str]]:
-    """Every texture slot of ``material``: (role -> Texture, warnings). Never raises for bad data."""
-    out: dict[str, Texture] = {}
-    warnings: list[str] = []
-    for role, slot in material.textures.items():
-        tex, warn = load_texture(slot.path, role, fs, slot.colour_space or None, cache)
-        out[role] = tex
-        warnings.extend(warn)
-    return out, warnings
+    """Every texture slot of ``material``: (role -> Texture, warnings); ``load_texture_set`` also
+    lists the missing files. Never raises for bad data."""
+    got = load_texture_set(material, fs, cache, missing=missing)
+    return dict(got.textures), list(got.warnings)

@@ -23,7 +23,8 @@ def run_json(capsys, *argv):
 def test_schema_on_the_wiki_example(capsys, samples):
     rc, p = run_json(capsys, str(samples / "materials/models/sample/alyx_face.vmt"))
     assert rc == 0
-    assert list(p) == ["shader", "profile", "params", "phong", "textures", "warnings", "unsupported"]
+    assert list(p) == ["shader", "profile", "params", "phong", "shading", "opacity", "textures", "warnings",
+                       "unsupported", "missing_textures"]
     assert p["shader"] == "vertexlitgeneric" and p["profile"] == "sdk2013-mp"
     ph = p["phong"]
     assert set(ph) == {"enabled", "fastpath", "exponent", "boost", "fresnel_ranges", "tint", "mask", "rim"}
@@ -38,7 +39,13 @@ def test_schema_on_the_wiki_example(capsys, samples):
     roles = {t["role"]: t for t in p["textures"]}
     assert set(roles) == {"base", "bump", "exponent"}
     for t in roles.values():
-        assert {"path", "found", "format", "size", "role"} <= set(t)
+        assert {"path", "found", "format", "size", "role", "stand_in"} <= set(t)
+        assert t["found"] and t["stand_in"] is None
+    assert p["missing_textures"] == []
+    assert p["shading"] == {"model": "vertexlitgeneric", "half_lambert": True, "luminance_phong_mask": 0.0,
+                            "selfillum": False, "detail": None}
+    assert p["opacity"] == {"alpha": 1.0, "translucent": False, "alpha_test": False, "alpha_test_reference": 0.5,
+                            "additive": False, "nocull": False, "vertex_alpha": False}
     assert roles["base"]["path"] == "models/sample/alyx_faceandhair"
     assert isinstance(p["warnings"], list) and p["unsupported"] == []
 
@@ -55,6 +62,31 @@ def test_wiki_vs_code_warnings(capsys, tmp_path):
     assert "$basemapluminancephongmask" in p["unsupported"]
     rc, p = run_json(capsys, str(vmt), "--profile", "rd")
     assert p["profile"] == "rd" and "$basemapluminancephongmask" not in p["unsupported"]
+
+
+def test_missing_textures_listed_by_role(capsys, tmp_path):
+    vmt = tmp_path / "materials" / "m.vmt"
+    vmt.parent.mkdir()
+    vmt.write_text('VertexLitGeneric { $basetexture gone/base $bumpmap gone/normal $phong 1 $envmap env_cubemap '
+                   '$selfillum 1 }')
+    rc, p = run_json(capsys, str(vmt))
+    assert rc == 0
+    assert p["missing_textures"] == [
+        {"role": "base", "path": "materials/gone/base.vtf", "reason": "not found", "stand_in": "error"},
+        {"role": "bump", "path": "materials/gone/normal.vtf", "reason": "not found", "stand_in": "error"},
+    ]
+    roles = {t["role"]: t for t in p["textures"]}
+    assert roles["base"]["found"] is False and roles["base"]["stand_in"] == "error"
+    assert roles["envmap"]["stand_in"] == "env_cubemap"  # the map's cubemap: not a missing file
+    # the error texture is opaque, so the engine clears $selfillum (spec §2.9)
+    assert p["shading"]["selfillum"] is False and "opaque" in p["params"]["$selfillum"]["source"]
+    rc, p = run_json(capsys, str(vmt), "--missing", "neutral")
+    assert [m["stand_in"] for m in p["missing_textures"]] == ["neutral", "neutral"]
+    assert cli.main(["inspect", str(vmt)]) == 0
+    text = capsys.readouterr().out
+    assert "base          gone/base [MISSING: error texture]" in text
+    assert "missing bump: materials/gone/normal.vtf (not found)" in text
+    assert "opacity: opaque" in text and "shading: vertexlitgeneric, half-Lambert" in text
 
 
 def test_profile_choice_and_text_output(capsys, samples):

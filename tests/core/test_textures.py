@@ -15,7 +15,15 @@ from source_phong_addon.core import images
 from source_phong_addon.core.filesystem import GameFileSystem
 from source_phong_addon.core.oiio import openimageio
 from source_phong_addon.core.params import ROLE_COLOUR_SPACE, SourceMaterial, TextureSlot
-from source_phong_addon.core.textures import TextureCache, load_texture, load_textures, stand_in
+from source_phong_addon.core.textures import (
+    MissingTexture,
+    TextureCache,
+    error_texture,
+    load_texture,
+    load_texture_set,
+    load_textures,
+    stand_in,
+)
 
 F = vtfpp.ImageFormat
 
@@ -83,16 +91,62 @@ def test_stand_ins():
     assert env.pixels[0, 0, 0, :3].max() == 0.0
 
 
-def test_missing_textures_give_warnings_and_stand_ins(tmp_path: Path):
+def test_missing_textures_give_warnings_and_neutral_stand_ins(tmp_path: Path):
     (tmp_path / "materials").mkdir()
     fs = GameFileSystem([tmp_path])
-    tex, warnings = load_textures(material(base="m/b", bump="m/n", exponent="m/e"), fs, TextureCache())
+    tex, warnings = load_textures(material(base="m/b", bump="m/n", exponent="m/e"), fs, TextureCache(),
+                                  missing="neutral")
     assert set(tex) == {"base", "bump", "exponent"}
     assert all(t.stand_in for t in tex.values())
     assert tex["bump"].pixels[0, 0, 0, 0] == np.float32(127 / 255)
     assert tex["exponent"].pixels.min() == 1.0 and tex["base"].pixels.min() == 1.0
     assert len(warnings) == 3
     assert "bump: texture 'materials/m/n.vtf' not found" in warnings[1]
+
+
+def test_error_texture_is_the_engines_checker():
+    # CTextureManager::Init: 32x32, CreateCheckerboardTexture(tex, 4, (0,0,0,128), (255,0,255,255)),
+    # color1 where (x & 4) ^ (y & 4)
+    tex = error_texture("base", "x")
+    assert tex.stand_in and tex.size == (32, 32) and tex.frames == 1 and tex.format == "error"
+    px = tex.pixels[0]
+    magenta, black = np.float32([1, 0, 1, 1]), np.float32([0, 0, 0, 128 / 255])
+    for y, x in ((0, 0), (3, 3), (4, 4), (31, 31), (0, 8)):
+        np.testing.assert_array_equal(px[y, x], magenta)
+    for y, x in ((0, 4), (4, 0), (3, 7), (31, 0), (27, 31)):
+        np.testing.assert_array_equal(px[y, x], black)
+    assert (px[..., 0] == 1).sum() == 32 * 32 // 2
+    env = error_texture("envmap")
+    assert env.is_cubemap and env.cube_faces.shape == (1, 6, 32, 32, 4)
+    np.testing.assert_array_equal(env.cube_faces[0, 5], px)
+    assert error_texture("bump").colour_space == "raw"
+
+
+def test_missing_textures_bind_the_error_texture_by_default_and_are_listed(tmp_path: Path):
+    (tmp_path / "materials/m").mkdir(parents=True)
+    (tmp_path / "materials/m/broken.vtf").write_bytes(b"VTF\0junk")
+    fs = GameFileSystem([tmp_path])
+    got = load_texture_set(material(base="m/b", bump="m/broken", envmap="env_cubemap"), fs, TextureCache())
+    assert got.textures["base"].format == "error" and got.textures["bump"].format == "error"
+    assert got.textures["envmap"].format == "stand-in"  # env_cubemap: the map's cubemap, not a missing file
+    assert [(m.role, m.path, m.reason, m.stand_in) for m in got.missing] == [
+        ("base", "materials/m/b.vtf", "not found", "error"),
+        ("bump", "materials/m/broken.vtf", "undecodable", "error"),
+    ]
+    assert all(isinstance(m, MissingTexture) and m.message in got.warnings for m in got.missing)
+    assert "using the engine's error texture" in got.missing[0].message
+    neutral = load_texture_set(material(base="m/b"), fs, TextureCache(), missing="neutral")
+    assert neutral.textures["base"].format == "stand-in" and neutral.missing[0].stand_in == "neutral"
+    refused, warnings = load_texture("../../x", "exponent", fs)
+    assert refused.format == "error" and "refused" in warnings[0]
+    with pytest.raises(ValueError, match="'error' or 'neutral'"):
+        load_texture("m/b", "base", fs, missing="white")  # type: ignore[arg-type]
+
+
+def test_found_textures_are_not_missing(tmp_path: Path):
+    write_vtf(tmp_path / "materials/m/b.vtf", np.zeros((4, 4, 4), np.uint8))
+    got = load_texture_set(material(base="m/b"), GameFileSystem([tmp_path]), TextureCache())
+    assert got.missing == () and not got.textures["base"].stand_in
 
 
 @pytest.mark.parametrize("bad", ["../../etc/passwd", "/etc/passwd", "C:/x", "   "])
