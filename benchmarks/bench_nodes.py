@@ -193,7 +193,7 @@ def build_times(limit=60):
     for vmt in sorted(CORPUS.rglob("*.vmt"))[: limit * 3]:
         try:
             m, tex, _ = load(vmt)
-        except Exception:  # noqa: BLE001 - the corpus has deliberately broken files
+        except Exception:  # the corpus has deliberately broken files
             continue
         if m.phong:
             loaded.append((m, tex))

@@ -98,7 +98,7 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
         target = out / (str(rel).replace("/", "__") + ".exr")
         try:
             entry = render_one(args, vmt, target, compare=True)
-        except Exception as exc:  # noqa: BLE001 - a batch goes on past a bad file and lists it
+        except Exception as exc:  # a batch goes on past a bad file and lists it
             failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
             lines.append(f"FAILED {rel}: {exc}")
             continue

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     for p in paths[: max(limit, len(args.vmt))]:
         try:
             m, tex, _ = load(p)
-        except Exception as exc:  # noqa: BLE001 - listed in the output
+        except Exception as exc:  # listed in the output
             skipped.append(f"{p}: {exc}")
             continue
         materials.append((m, tex))

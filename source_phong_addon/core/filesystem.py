@@ -237,7 +237,7 @@ class _Vpk(_Mount):
             pack = VPK(str(self.file))
             self._entries = {name.lower(): name for name in pack.filenames()}
             self._pack = pack
-        except Exception:  # noqa: BLE001 - a broken archive is just not a search path
+        except Exception:  # a broken archive is just not a search path
             self._failed = True
         return self._pack
 

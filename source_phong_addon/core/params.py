@@ -161,6 +161,26 @@ class SourceMaterial:
     def has(self, role: str) -> bool:
         return role in self.textures
 
+    def constant_exponent(self) -> float | None:
+        """The Phong exponent k when it is one value for the whole material, else None (it then
+        comes from the exponent texture's red channel per texel). spec §2.5: FASTPATH max(c, 0);
+        a constant $phongexponent; without an exponent texture the white stand-in gives
+        1 + factor (MP $phongexponentfactor) or 150."""
+        e = self.exponent
+        if self.fastpath or e.source in ("fastpath", "constant"):
+            return e.value
+        if self.has("exponent"):
+            return None
+        return 1.0 + e.factor if e.source == "factor" else 150.0
+
+    @property
+    def samples_exponent_texture(self) -> bool:
+        """The exponent texture is read (spec §1.2, §2.5, §2.6, §2.10): not in FASTPATH, and for
+        k (texture or factor exponent), the albedo tint (its G) or the rim mask (its A)."""
+        if self.fastpath or not self.has("exponent"):
+            return False
+        return self.constant_exponent() is None or self.tint is None or self.rim.mask != 0.0
+
     @property
     def mask_source(self) -> str:
         """Where the Phong mask comes from (spec §2.2)."""

@@ -473,8 +473,8 @@ def eval_expr(expr: Scalar, frame: float, bindings: list[tuple[str, str]] = ()) 
         return expr
     ns = dict(EXPR_NAMESPACE, frame=float(frame))
     for name, e in bindings:
-        ns[name] = float(eval(e, ns))  # noqa: S307 - our own arithmetic strings, no builtins
-    return float(eval(expr, ns))  # noqa: S307
+        ns[name] = float(eval(e, ns))  # our own arithmetic strings, no builtins
+    return float(eval(expr, ns))
 
 
 # --- what the group node and image nodes show (spec §2.8 M, §2.14) ---

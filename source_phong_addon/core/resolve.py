@@ -685,5 +685,5 @@ def read_material(
         from .filesystem import GameFileSystem
 
         fs = GameFileSystem.for_vmt(path, roots=roots, game=game)
-    mat = read_vmt(path, fs=fs, profile=get_profile(profile))  # type: ignore[arg-type]
+    mat = read_vmt(path, fs=fs, profile=get_profile(profile))
     return resolve(mat, fs)

@@ -108,7 +108,8 @@ def stand_in(role: str, path: str = "") -> Texture:
 def _error_pixels() -> np.ndarray:
     i = np.arange(ERROR_SIZE)
     dark = ((i[:, None] & ERROR_CHECKER) ^ (i[None, :] & ERROR_CHECKER)) != 0  # [y, x]
-    px = np.where(dark[..., None], np.float32(ERROR_BLACK), np.float32(ERROR_MAGENTA)).astype(np.float32)
+    black, magenta = np.asarray(ERROR_BLACK, np.float32), np.asarray(ERROR_MAGENTA, np.float32)
+    px = np.where(dark[..., None], black, magenta).astype(np.float32)
     px = px.reshape(1, ERROR_SIZE, ERROR_SIZE, 4)
     px.flags.writeable = False
     return px
@@ -183,9 +184,8 @@ class TextureCache:
 DEFAULT_CACHE = TextureCache()
 
 
-def _frozen(a: np.ndarray | None) -> np.ndarray | None:
-    if a is not None:
-        a.flags.writeable = False
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
     return a
 
 

@@ -533,10 +533,10 @@ def _decode_srctools(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
                 img = vtf.get(frame=frame, side=sides[face]) if sides else vtf.get(frame=frame)
                 img.load()
                 # Frame keeps its RGBA8888 pixels in an array('B'); its __buffer__ needs Python 3.12.
-                _rgba8_to_float(img._data, h, w, out[frame, face])  # noqa: SLF001
+                _rgba8_to_float(img._data, h, w, out[frame, face])
     except VTFError:
         raise
-    except Exception as exc:  # noqa: BLE001 - e.g. 7.0 cubemaps, which srctools reads with 7 faces
+    except Exception as exc:  # e.g. 7.0 cubemaps, which srctools reads with 7 faces
         raise VTFError(hdr.path, f"srctools cannot decode it: {exc!r}") from exc
 
 

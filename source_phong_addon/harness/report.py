@@ -745,7 +745,7 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
             for mode in ("source", "blender"):
                 try:
                     rows = time_sweep(stage, material, textures, mode, (1, 4, 16) if quick else full_counts[engine])
-                except Exception as exc:  # noqa: BLE001 - one bad material is listed, the report goes on
+                except Exception as exc:  # one bad material is listed, the report goes on
                     summary["images"].append({"material": material.path, "engine": engine, "mode": mode,
                                               "error": f"{type(exc).__name__}: {exc}"})
                     continue

@@ -67,3 +67,27 @@ def test_markdown_cli(capsys):
     assert param_table.main(["--markdown"]) == 0
     assert capsys.readouterr().out == param_table.markdown()
     assert param_table.main([]) == 2
+
+
+def _m(body: str, **kw):
+    from source_phong_addon.core.resolve import resolve
+    from source_phong_addon.core.vmt import read_vmt
+
+    return resolve(read_vmt("t.vmt", data=f"VertexLitGeneric {{ {body} }}".encode(), **kw))
+
+
+def test_constant_exponent_and_the_exponent_texture_rule():
+    bump = '"$basetexture" "b" "$bumpmap" "n" "$phong" "1" '
+    m = _m(bump)  # spec §2.5: white stand-in -> 1 + 149
+    assert m.constant_exponent() == 150.0 and not m.samples_exponent_texture
+    m = _m(bump + '"$phongexponenttexture" "e"')
+    assert m.constant_exponent() is None and m.samples_exponent_texture
+    m = _m(bump + '"$phongexponenttexture" "e" "$phongexponent" "20"')  # constant wins over R
+    assert m.constant_exponent() == 20.0 and not m.samples_exponent_texture
+    m = _m(bump + '"$phongexponenttexture" "e" "$phongexponent" "20" "$phongtint" "[0 0 0]" "$phongalbedotint" "1"')
+    assert m.constant_exponent() == 20.0 and m.samples_exponent_texture  # G: albedo tint
+    m = _m(bump + '"$phongexponenttexture" "e" "$phongexponent" "20" "$rimlight" "1" "$rimmask" "1"')
+    assert m.samples_exponent_texture  # A: rim mask
+    assert _m(bump + '"$phongexponentfactor" "9"').constant_exponent() == 10.0  # 1 + factor * 1
+    fast = _m('"$basetexture" "b" "$phong" "1" "$basemapalphaphongmask" "1" "$phongexponent" "7"')
+    assert fast.fastpath and fast.constant_exponent() == 7.0 and not fast.samples_exponent_texture
