@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .params import vec3
+
 FACES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 
 
@@ -22,11 +24,11 @@ class AmbientCube:
         arr = np.asarray(self.colors, dtype=np.float64)
         if arr.shape != (6, 3) or not np.isfinite(arr).all():
             raise ValueError(f"ambient cube: expected 6 finite rgb colours (+X,-X,+Y,-Y,+Z,-Z), got {arr.shape}")
-        object.__setattr__(self, "colors", tuple(tuple(float(c) for c in row) for row in arr))
+        object.__setattr__(self, "colors", tuple(vec3(row) for row in arr))
 
     @classmethod
     def uniform(cls, rgb: Sequence[float]) -> AmbientCube:
-        return cls(tuple(tuple(float(c) for c in rgb) for _ in range(6)))
+        return cls(tuple(vec3(rgb) for _ in range(6)))
 
     @classmethod
     def black(cls) -> AmbientCube:

@@ -39,7 +39,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-Vec3 = tuple[float, float, float]
+from .params import Vec3, vec3
+
 LightType = Literal["point", "spot", "directional"]
 LIGHT_TYPES: tuple[str, ...] = ("point", "spot", "directional")
 
@@ -71,15 +72,15 @@ class Light:
         if self.type not in LIGHT_TYPES:
             raise ValueError(f"light {self.name!r}: type {self.type!r}, expected one of {LIGHT_TYPES}")
         for name in ("color", "position", "direction", "attenuation"):
-            value = tuple(float(v) for v in getattr(self, name))
-            if len(value) != 3 or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"light {self.name!r}: {name} must be 3 finite numbers, got {value}")
-            object.__setattr__(self, name, value)
+            vector = tuple(float(v) for v in getattr(self, name))
+            if len(vector) != 3 or not all(math.isfinite(v) for v in vector):
+                raise ValueError(f"light {self.name!r}: {name} must be 3 finite numbers, got {vector}")
+            object.__setattr__(self, name, vector)
         for name in ("inner_angle", "outer_angle", "exponent"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value):
-                raise ValueError(f"light {self.name!r}: {name} must be finite, got {value}")
-            object.__setattr__(self, name, value)
+            number = float(getattr(self, name))
+            if not math.isfinite(number):
+                raise ValueError(f"light {self.name!r}: {name} must be finite, got {number}")
+            object.__setattr__(self, name, number)
         if self.type != "point" and not any(self.direction):
             raise ValueError(f"light {self.name!r}: a {self.type} light needs a non-zero direction")
         # spec §3 l_studio: all attenuation terms 0 -> a0 = 1.
@@ -218,18 +219,18 @@ def light_from_blender(
     }
     if engine_type == "directional":
         scale = energy / math.pi  # sun: C = S/pi
-        return Light("directional", tuple(scale * c for c in rgb), direction=tuple(direction),
+        return Light("directional", vec3(scale * c for c in rgb), direction=vec3(direction),
                      name=name, blender=record)
     scale = energy / (4.0 * math.pi**2)  # point: C = P/(4 pi^2), a = (0, 0, 1)
-    colour = tuple(scale * c for c in rgb)
+    colour = vec3(scale * c for c in rgb)
     if engine_type == "point":
-        return Light("point", colour, position=tuple(position), attenuation=(0.0, 0.0, 1.0),
+        return Light("point", colour, position=vec3(position), attenuation=(0.0, 0.0, 1.0),
                      name=name, blender=record)
     record.update(spot_size=float(spot_size), spot_blend=float(spot_blend))
     outer = min(max(float(spot_size), 0.0), math.pi)
     cos_outer = math.cos(outer / 2.0)
     cos_inner = min(cos_outer + (1.0 - cos_outer) * min(max(float(spot_blend), 0.0), 1.0), 1.0)
-    return Light("spot", colour, position=tuple(position), direction=tuple(direction),
+    return Light("spot", colour, position=vec3(position), direction=vec3(direction),
                  attenuation=(0.0, 0.0, 1.0), inner_angle=2.0 * math.acos(cos_inner),
                  outer_angle=outer, exponent=1.0, name=name, blender=record)
 

@@ -7,7 +7,7 @@ on the CPU"), never a raw VMT string. Resolution itself lives in ``core/resolve.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
@@ -15,6 +15,12 @@ from typing import Literal
 from .param_table import FRESNEL_RANGES_DEFAULT, float_default, vec3_default
 
 Vec3 = tuple[float, float, float]
+
+
+def vec3(values: Iterable[float]) -> Vec3:
+    """Three floats as a Vec3 (a ValueError when there are not exactly three)."""
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
 
 ColourSpace = Literal["sRGB", "raw"]
 # spec §2.14: base is sRGB; bump, exponent, warps and masks are raw data.

@@ -28,6 +28,7 @@ from .ambient_cube import AmbientCube
 from .lights import Light, light_from_dict, light_to_dict
 from .model import TERMS, GBuffer, ModelResult
 from .oiio import openimageio
+from .params import vec3
 
 SCENE_FORMAT = "source-phong-scene/1"
 HILO_SCALE = 256.0  # v = hi + lo / HILO_SCALE (spec: blender_headless.md, EEVEE half-float AOVs)
@@ -198,7 +199,7 @@ def scene_from_dict(data: Any, where: str = "scene") -> Scene:
     cube_data = data.get("ambient_cube", [[0.0, 0.0, 0.0]] * 6)
     if not isinstance(cube_data, list) or len(cube_data) != 6:
         raise ValueError(f"{where}: ambient_cube: expected 6 colours (+X,-X,+Y,-Y,+Z,-Z)")
-    cube = AmbientCube(tuple(_vec(c, 3, f"{where}: ambient_cube[{i}]") for i, c in enumerate(cube_data)))
+    cube = AmbientCube(tuple(vec3(_vec(c, 3, f"{where}: ambient_cube[{i}]")) for i, c in enumerate(cube_data)))
     res = data.get("resolution", [0, 0])
     if not (isinstance(res, list) and len(res) == 2 and all(isinstance(v, int) and v >= 0 for v in res)):
         raise ValueError(f"{where}: resolution: expected [width, height] (non-negative integers), got {res!r}")
@@ -407,7 +408,7 @@ def gbuffer_channels(gbuffer: GBuffer, layout: Mapping[str, ChannelSpec] = DEFAU
     values = {
         "position": gbuffer.position, "uv": gbuffer.uv, "normal": gbuffer.normal,
         "vertex_normal": gbuffer.vertex_normal, "tangent": gbuffer.tangent,
-        "binormal_sign": None if gbuffer.binormal_sign is None else gbuffer.binormal_sign[..., None],
+        "binormal_sign": None if gbuffer.binormal_sign is None else np.asarray(gbuffer.binormal_sign)[..., None],
         "coverage": None if gbuffer.coverage is None else gbuffer.coverage[..., None],
         "beauty": beauty,
     }
