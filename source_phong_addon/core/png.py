@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from pathlib import Path
 
 import numpy as np
 
@@ -39,3 +40,29 @@ def encode_png(rgba: np.ndarray, level: int = LEVEL) -> bytes:
     rows[:, 1:] = rgba.reshape(h, 4 * w)
     header = struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)  # 8 bits, colour type 6 (RGBA)
     return SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows, level)) + _chunk(b"IEND", b"")
+
+
+def write_png(path: str | Path, pixels: np.ndarray, level: int = LEVEL) -> Path:
+    """Write ``pixels`` to ``path`` as PNG: (H, W, 3) or (H, W, 4), uint8 or floats in 0..1 that
+    are already display-encoded (sRGB), row 0 at the top. RGB gets an opaque alpha. The one PNG
+    writer of the project: packed textures, the report's figures and the contact sheet."""
+    px = np.asarray(pixels)
+    if px.ndim != 3 or px.shape[2] not in (3, 4):
+        raise ValueError(f"write_png: expected (H, W, 3|4), got {px.shape}")
+    if px.dtype != np.uint8:
+        px = (np.clip(np.nan_to_num(px.astype(np.float32)), 0.0, 1.0) * np.float32(255.0)
+              + np.float32(0.5)).astype(np.uint8)
+    if px.shape[2] == 3:
+        px = np.concatenate([px, np.full(px.shape[:2] + (1,), 255, np.uint8)], axis=-1)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(encode_png(np.ascontiguousarray(px), level))
+    return path
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    """(width, height) from a PNG's IHDR chunk."""
+    if data[:8] != SIGNATURE or data[12:16] != b"IHDR":
+        raise ValueError("png_size: not a PNG")
+    w, h = struct.unpack(">II", data[16:24])
+    return int(w), int(h)

@@ -1,4 +1,9 @@
-"""A contact sheet PNG of renders: one tile per material, display-encoded over a grey card."""
+"""A contact sheet PNG of renders: one tile per material, display-encoded over a grey card.
+
+With labels and matplotlib (the command line's ``report`` extra) each tile is labelled under it
+(harness/figures.py); otherwise the tiles are packed edge to edge and the caller lists them in
+the same row-major order. Either way core.png writes the file.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.model import linear_to_srgb
-from ..core.oiio import openimageio
+from ..core.png import write_png
 
 BACKGROUND = 0.18  # linear grey behind transparent pixels
 COLUMNS = 5
@@ -20,25 +25,26 @@ def tile(beauty: np.ndarray) -> np.ndarray:
     return linear_to_srgb(np.clip(rgb, 0.0, 1.0))
 
 
-def contact_sheet(tiles: Sequence[np.ndarray], path: str | Path, columns: int = COLUMNS, gap: int = 4) -> Path:
+def contact_sheet(tiles: Sequence[np.ndarray], path: str | Path, columns: int = COLUMNS, gap: int = 4,
+                  labels: Sequence[str] | None = None) -> Path:
     """Write the tiles (each (H, W, 3) sRGB 0..1, same size) in a grid to ``path`` (PNG), row-major in
-    the order given (the command prints the same order with each material's accuracy line)."""
+    the order given (the command prints the same order with each material's accuracy line).
+    ``labels`` (one per tile, e.g. the material and its error) are drawn when matplotlib imports."""
+    from . import figures
+
     if not tiles:
         raise ValueError("contact sheet: no tiles")
-    h, w = tiles[0].shape[:2]
+    if labels is not None and len(labels) != len(tiles):
+        raise ValueError(f"contact sheet: {len(labels)} labels for {len(tiles)} tiles")
     columns = max(1, min(columns, len(tiles)))
+    if labels is not None and figures.available():
+        figures.save(figures.contact_sheet(tiles, labels, columns), Path(path))
+        return Path(path)
+    h, w = tiles[0].shape[:2]
     rows = -(-len(tiles) // columns)
     sheet = np.full((rows * (h + gap) + gap, columns * (w + gap) + gap, 3), 0.1, dtype=np.float32)
     for i, t in enumerate(tiles):
         r, c = divmod(i, columns)
         y, x = gap + r * (h + gap), gap + c * (w + gap)
         sheet[y : y + h, x : x + w] = t[..., :3]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    oiio = openimageio()
-    if oiio is None:
-        raise RuntimeError("OpenImageIO is needed to write the contact sheet")
-    buf = oiio.ImageBuf(np.ascontiguousarray(sheet))
-    if not buf.write(str(path), "uint8"):
-        raise RuntimeError(f"{path}: {buf.geterror()}")
-    return path
+    return write_png(path, sheet)

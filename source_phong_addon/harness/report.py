@@ -14,7 +14,6 @@ Everything here runs inside one Blender (bpy) process; renders reuse one scene p
 from __future__ import annotations
 
 import json
-import math
 import platform
 import statistics
 import tempfile
@@ -109,6 +108,10 @@ class Stage:
         mesh = self.canon.obj.data
         mesh.materials.clear()
         mesh.materials.append(mat)
+
+    def set_resolution(self, resolution: int) -> None:
+        self.scene.render.resolution_x = self.scene.render.resolution_y = resolution
+        self.resolution = resolution
 
     def set_light_energy(self, factor: float) -> None:
         from ..harness.scenes import LIGHTS
@@ -259,8 +262,18 @@ def summarise_sweep(rows: Iterable[dict[str, Any]]) -> dict[str, dict[str, float
 # --- full images: error against render time --------------------------------------------------------
 
 
+MODES = ("source", "blender")  # this project's two modes
+ANCHOR_MODES = ("sourceio", "plumber")  # other importers' Principled BSDF setups (core.lobe_fit.ANCHORS)
+
+
 def build_mode(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str) -> Any:
-    """The material in ``mode``: "source" (Source-exact group) or "blender" (Blender-lit)."""
+    """The material in ``mode``: "source" (Source-exact group), "blender" (Blender-lit) or an
+    anchor, "sourceio" / "plumber" (a Principled BSDF with that importer's roughness formula,
+    $basetexture as Base Color and $bumpmap as the normal)."""
+    if mode in ANCHOR_MODES:
+        from ..blender.nodes.blender_lit import build_anchor
+
+        return build_anchor(material, textures, mode, gbuffer=True, specular_only=False)
     if mode == "source":
         from ..blender.nodes import build_material
 
@@ -292,6 +305,7 @@ def image_errors(shot: Shot, material: SourceMaterial, textures: Mapping[str, Te
 
 def time_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str,
                samples: Sequence[int]) -> list[dict[str, Any]]:
+    """One row per sample count (image_errors; each keeps ``_images`` for the figures)."""
     mat = build_mode(stage, material, textures, mode)
     stage.assign(mat)
     rows = []
@@ -299,8 +313,14 @@ def time_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str, Te
         shot = stage.render(n)
         err = image_errors(shot, material, textures)
         rows.append({"material": material.path, "scene": stage.scene_name, "engine": stage.engine, "mode": mode,
-                     "samples": n, "seconds": shot.seconds, **err})
+                     "samples": n, "seconds": shot.seconds, "resolution": stage.resolution, **err})
     return rows
+
+
+def at_floor(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
+    """The first row of a sample sweep whose RMSE is at the series' floor (error_floors' rule)."""
+    best = min(r["rmse"] for r in rows)
+    return next(r for r in rows if r["rmse"] <= best * (1 + FLOOR_TOLERANCE) + 0.01)
 
 
 # --- extreme cases -----------------------------------------------------------------------------------
@@ -551,125 +571,6 @@ def cross_engine(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-# --- figures -----------------------------------------------------------------------------------------
-
-
-def heat(diff: np.ndarray, scale: float = 8.0) -> np.ndarray:
-    """|difference| in 8-bit levels -> RGB heat map (black 0, red at scale/2, yellow-white at scale)."""
-    t = np.clip(diff / scale, 0.0, 1.0)
-    return np.stack([np.clip(2 * t, 0, 1), np.clip(2 * t - 0.5, 0, 1), np.clip(2 * t - 1, 0, 1)], axis=-1)
-
-
-def write_png(path: Path, rgb: np.ndarray) -> None:
-    from ..core.oiio import openimageio
-
-    oiio = openimageio()
-    px = np.ascontiguousarray(np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    h, w, c = px.shape
-    out = oiio.ImageOutput.create(str(path))
-    out.open(str(path), oiio.ImageSpec(w, h, c, "uint8"))
-    out.write_image(px)
-    out.close()
-
-
-def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], path: Path) -> None:
-    """render | model | difference heat map (8-bit sRGB levels, 8 levels = white)."""
-    rendered, expected, mask = images
-    a, b = to_8bit(rendered), to_8bit(expected)
-    diff = np.abs(a - b).max(axis=-1) * mask
-    strip = np.concatenate([a / 255.0, b / 255.0, heat(diff)], axis=1)
-    write_png(path, strip)
-
-
-# 3 x 5 bitmap digits for tick labels (no font files needed): rows top to bottom, 3 bits each
-_GLYPHS = {
-    "0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7), "4": (5, 5, 7, 1, 1),
-    "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1), "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7),
-    ".": (0, 0, 0, 0, 2), "-": (0, 0, 7, 0, 0), "e": (0, 7, 5, 6, 7), "s": (0, 3, 6, 3, 6),
-}
-PALETTE = ((0.9, 0.2, 0.2), (0.2, 0.6, 0.9), (0.2, 0.8, 0.3), (0.9, 0.7, 0.1), (0.7, 0.3, 0.9), (0.5, 0.5, 0.5))
-PALETTE_NAMES = ("red", "blue", "green", "yellow", "purple", "grey")
-
-
-def draw_text(img: np.ndarray, text: str, x: int, y: int, scale: int = 2, colour: float = 0.0) -> None:
-    """Stamp ``text`` (digits, '.', '-', 'e', 's') with its top-left corner at (x, y)."""
-    for i, ch in enumerate(text):
-        rows = _GLYPHS.get(ch)
-        if rows is None:
-            continue
-        for r, bits in enumerate(rows):
-            for c in range(3):
-                if bits >> (2 - c) & 1:
-                    y0, x0 = y + r * scale, x + (i * 4 + c) * scale
-                    img[max(y0, 0):max(y0 + scale, 0), max(x0, 0):max(x0 + scale, 0)] = colour
-
-
-def _tick_label(v: float) -> str:
-    return f"{v:g}" if 1e-3 <= v < 1e4 else f"{v:.0e}".replace("+0", "").replace("-0", "-").replace("+", "")
-
-
-def _decades(lo: float, hi: float) -> list[float]:
-    """Tick values 1, 2, 5 × 10^n inside [10^lo, 10^hi] (all three only when few decades)."""
-    out = []
-    steps = (1.0, 2.0, 5.0) if hi - lo < 2.5 else (1.0,)
-    for e in range(math.floor(lo) - 1, math.ceil(hi) + 1):
-        out += [m * 10.0 ** e for m in steps if lo <= math.log10(m * 10.0 ** e) <= hi]
-    return out
-
-
-def loglog_plot(series: Mapping[str, Sequence[tuple[float, float]]], path: Path, size: int = 400) -> dict[str, Any]:
-    """A log-log line plot (x = seconds, y = RMSE in 8-bit levels) drawn with numpy: axes, tick
-    marks at 1, 2, 5 × 10^n with their values in a bitmap font (x below, y at the left), one
-    colour per series (PALETTE, in ``series`` order). Returns the axis ranges (also given in the
-    report's text)."""
-    img = np.ones((size, size, 3))
-    pts = [(x, y) for s in series.values() for x, y in s if x > 0 and y > 0]
-    if not pts:
-        write_png(path, img)
-        return {}
-    xs, ys = np.log10([p[0] for p in pts]), np.log10([p[1] for p in pts])
-    x0, x1 = float(xs.min()) - 0.1, float(xs.max()) + 0.1
-    y0, y1 = float(ys.min()) - 0.1, float(ys.max()) + 0.1
-    left, bottom, top, right = 56, 30, 10, 10
-    w, h = size - left - right, size - top - bottom
-
-    def to_px(x: float, y: float) -> tuple[int, int]:
-        return (int(left + (math.log10(x) - x0) / (x1 - x0) * w), int(top + h - (math.log10(y) - y0) / (y1 - y0) * h))
-
-    img[top:top + h + 1, left] = 0.0
-    img[top + h, left:left + w + 1] = 0.0
-    for v in _decades(x0, x1):
-        px, _ = to_px(v, 10.0 ** y0)
-        major = abs(math.log10(v) - round(math.log10(v))) < 1e-9
-        img[top:top + h, px] = np.minimum(img[top:top + h, px], 0.92 if major else 0.97)  # grid line
-        img[top + h:top + h + (6 if major else 3), px] = 0.0
-        label = _tick_label(v)
-        draw_text(img, label, px - len(label) * 4 + 1, top + h + 9)
-    for v in _decades(y0, y1):
-        _, py = to_px(10.0 ** x0, v)
-        major = abs(math.log10(v) - round(math.log10(v))) < 1e-9
-        img[py, left:left + w] = np.minimum(img[py, left:left + w], 0.92 if major else 0.97)
-        img[py, left - (6 if major else 3):left] = 0.0
-        label = _tick_label(v)
-        draw_text(img, label, left - 9 - len(label) * 8, py - 5)
-    draw_text(img, "s", left + w - 8, top + h - 14)  # x unit: seconds
-    for i, s in enumerate(series.values()):
-        col = PALETTE[i % len(PALETTE)]
-        prev = None
-        for x, y in s:
-            if x <= 0 or y <= 0:
-                continue
-            px, py = to_px(x, y)
-            img[max(py - 2, 0):py + 3, max(px - 2, 0):px + 3] = col
-            if prev is not None:
-                for t in np.linspace(0, 1, 80):
-                    qx, qy = int(prev[0] + t * (px - prev[0])), int(prev[1] + t * (py - prev[1]))
-                    img[qy, qx] = col
-            prev = (px, py)
-    write_png(path, img)
-    return {"x_seconds": [10.0 ** x0, 10.0 ** x1], "y_rmse_levels": [10.0 ** y0, 10.0 ** y1]}
-
-
 # --- error floors -------------------------------------------------------------------------------------
 
 FLOOR_TOLERANCE = 0.10  # "at its floor": within 10% of the lowest error measured (plus 0.01 level)
@@ -682,7 +583,8 @@ def mean_series(rows: Iterable[Mapping[str, Any]]) -> dict[str, list[dict[str, f
         if "rmse" in r:
             acc.setdefault(f"{r['engine']}/{r['mode']}", {}).setdefault(int(r["samples"]), []).append(r)
     return {key: [{"samples": n, "rmse": statistics.fmean(x["rmse"] for x in rs),
-                   "max": statistics.fmean(x["max"] for x in rs),
+                   "p99": statistics.fmean(x["p99"] for x in rs), "max": statistics.fmean(x["max"] for x in rs),
+                   "worst_max": max(x["max"] for x in rs),
                    "seconds": statistics.fmean(x["seconds"] for x in rs), "n": len(rs)}
                   for n, rs in sorted(by.items())] for key, by in acc.items()}
 
@@ -693,10 +595,10 @@ def error_floors(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
 
     def floor(points: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-        best = min(p["rmse"] for p in points)
-        first = next(p for p in points if p["rmse"] <= best * (1 + FLOOR_TOLERANCE) + 0.01)
-        return {"floor_rmse": best, "samples": first["samples"], "seconds": first["seconds"],
-                "rmse": first["rmse"], "max_samples": points[-1]["samples"]}
+        first = at_floor(points)
+        return {"floor_rmse": min(p["rmse"] for p in points), "samples": first["samples"],
+                "seconds": first["seconds"], "rmse": first["rmse"], "p99": first["p99"],
+                "max_samples": points[-1]["samples"]}
 
     for key, points in mean_series(rows).items():
         engine, mode = key.split("/")
@@ -714,23 +616,72 @@ def error_floors(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 # --- the report --------------------------------------------------------------------------------------
 
 
+FIGURE_RESOLUTION = 256  # the full report's per-material figures are rendered at least this large
+
+
+def verdicts(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """For each engine and mode (the mean over materials): the error floor, the sample count and
+    render time that reach it, and whether the mode meets its bound: Source-exact within 2/255 on
+    every pixel of every render; Blender-lit the lobe bounds (SPECULAR_BOUNDS, fitted GGX); the
+    anchors are held to Blender-lit's lobe bound, for comparison (they claim none)."""
+    b = summary["bounds"]
+    lobe = summary["specular_summary"]
+    out = []
+    for f in summary["floors"]:
+        if f["material"] != "all":
+            continue
+        engine, mode = f["engine"], f["mode"]
+        images = [r for r in summary["images"] if r["engine"] == engine and r["mode"] == mode]
+        failed = sum("error" in r for r in images)
+        if mode == "source":
+            worst = max(r["max"] for r in images if "max" in r)
+            bound = f"max ≤ {BOUND:g}/255 on every pixel, sample count and material"
+            measured, meets = f"worst max {worst:.2f} levels", worst <= BOUND
+        else:
+            stats = lobe.get(f"{engine}/{'bsdf' if mode == 'blender' else mode}")
+            bound = (f"lobe RMSE / peak: median ≤ {100 * b['bsdf_median']:g}%, worst ≤ {100 * b['bsdf_worst']:g}%"
+                     + (" (Blender-lit's bound)" if mode in ANCHOR_MODES else ""))
+            if stats is None:
+                measured, meets = "lobe not measured", False
+            else:
+                measured = f"lobe median {100 * stats['median']:.2f}%, worst {100 * stats['worst']:.2f}%"
+                meets = stats["median"] <= b["bsdf_median"] and stats["worst"] <= b["bsdf_worst"]
+        out.append({"engine": engine, "mode": mode, "floor_rmse": f["floor_rmse"], "p99": f["p99"],
+                    "samples": f["samples"], "seconds": f["seconds"], "max_samples": f["max_samples"],
+                    "materials": f["materials"], "failed": failed, "bound": bound, "measured": measured,
+                    "meets": bool(meets and not failed)})
+    return out
+
+
 def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Texture]]], *, quick: bool = True,
-               resolution: int = 48, engines: Sequence[str] = ("cycles", "eevee")) -> dict[str, Any]:
-    """Render everything, write out/report.md, out/summary.json and figures; return the summary."""
+               resolution: int = 48, engines: Sequence[str] = ("cycles", "eevee"), draw: bool | None = None,
+               figure_resolution: int | None = None) -> dict[str, Any]:
+    """Render everything, write out/summary.json, out/report.md, out/report.html and (with
+    matplotlib; ``draw`` None: when it imports) out/figures/*.png; return the summary. The
+    per-material figures show the render at the series' floor, re-rendered at
+    ``figure_resolution`` (default: ``resolution`` when quick, else at least FIGURE_RESOLUTION)."""
     import bpy
 
+    from . import figures
+    from .report_html import html_page
+
+    draw = figures.available() if draw is None else draw
+    fig_res = figure_resolution or (resolution if quick else max(resolution, FIGURE_RESOLUTION))
     out.mkdir(parents=True, exist_ok=True)
     figs = out / "figures"
-    figs.mkdir(exist_ok=True)
+    if draw:
+        figs.mkdir(exist_ok=True)
     ks = QUICK_KS if quick else SPECULAR_KS
     # EEVEE at 64 samples costs ~40 s a render on 2 CPU cores and is past its floor (1 sample), so
     # the full sweep stops at 32 there (the whole report stays under ~10 minutes)
     full_counts = {"cycles": (1, 2, 4, 8, 16, 32, 64), "eevee": (1, 2, 4, 8, 16, 32)}
     lobe = SourceMaterial(path="lobe (F = 1, mask 1)", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
                           exponent=Exponent("constant", 16.0), fresnel_ranges=(1.0, 1.0, 1.0))
-    summary: dict[str, Any] = {"format": "source-phong-report/1", "quick": quick, "resolution": resolution,
+    summary: dict[str, Any] = {"format": "source-phong-report/2", "quick": quick, "resolution": resolution,
                                "blender": bpy.app.version_string, "platform": platform.platform(),
-                               "bounds": SPECULAR_BOUNDS, "specular": [], "images": [], "extremes": []}
+                               "bounds": SPECULAR_BOUNDS, "specular": [], "images": [], "extremes": [],
+                               "figures": [], "figures_note": None if draw else
+                               f"figures not drawn: matplotlib is not installed; {figures.INSTALL_HINT}"}
     folder = write_extreme_files(out / "extreme")
     for engine in engines:
         configs = ("bsdf", "sourceio", "plumber") + (("osl", "multi_ggx") if engine == "cycles" else ())
@@ -742,34 +693,62 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
         stage = Stage("sphere", engine, resolution, n_lights=3)
         stage.set_world(tuple(sum(c[i] for c in stage.canon.ambient.colors) / 6.0 for i in range(3)))
         for material, textures in materials:
-            for mode in ("source", "blender"):
+            for mode in MODES + ANCHOR_MODES:
                 try:
                     rows = time_sweep(stage, material, textures, mode, (1, 4, 16) if quick else full_counts[engine])
                 except Exception as exc:  # noqa: BLE001 - one bad material is listed, the report goes on
                     summary["images"].append({"material": material.path, "engine": engine, "mode": mode,
                                               "error": f"{type(exc).__name__}: {exc}"})
                     continue
-                name = f"{_slug(material.path)}_{engine}_{mode}.png"
-                triptych(rows[0].pop("_images"), figs / name)
-                for r in rows[1:]:
+                if draw:
+                    summary["figures"].append(_material_figure(stage, material, textures, mode, rows, fig_res, figs))
+                for r in rows:
                     r.pop("_images")
-                rows[0]["figure"] = f"figures/{name}"
                 summary["images"] += rows
     summary["specular_summary"] = summarise_sweep(summary["specular"])
-    means = mean_series(summary["images"])
-    series = {key: [(p["seconds"], max(p["rmse"], 1e-3)) for p in points] for key, points in means.items()}
-    axes = loglog_plot(series, figs / "error_vs_time.png")
-    summary["plot"] = {"file": "figures/error_vs_time.png", "series": list(series),
-                       "colours": [PALETTE_NAMES[i % len(PALETTE_NAMES)] for i in range(len(series))],
-                       "points": "mean over materials per sample count", **axes}
-    summary["error_vs_time"] = means
+    summary["error_vs_time"] = mean_series(summary["images"])
     summary["floors"] = error_floors([r for r in summary["images"] if "rmse" in r])
+    summary["verdicts"] = verdicts(summary)
     summary["extremes_cross_engine"] = cross_engine(summary["extremes"])
     for r in summary["extremes"]:
         r.pop("_beauty", None)
+    summary["plot"] = {"file": "figures/error_vs_time.png", "series": list(summary["error_vs_time"]),
+                       "points": "mean over materials per sample count"}
+    if draw:
+        plots = (("error_vs_time", figures.error_vs_time(summary["error_vs_time"]),
+                  "Full images: RMSE and p99 against render time"),
+                 ("specular_vs_exponent", figures.specular_vs_exponent(summary["specular"], SPECULAR_BOUNDS),
+                  "Specular lobe error against exponent"))
+        summary["figures"][:0] = [{"file": f"figures/{kind}.png", "kind": kind, "title": title,
+                                   **figures.save(fig, figs / f"{kind}.png")} for kind, fig, title in plots]
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     (out / "report.md").write_text(markdown(summary))
+    (out / "report.html").write_text(html_page(summary, out), encoding="utf-8")
     return summary
+
+
+def _material_figure(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str,
+                     rows: list[dict[str, Any]], resolution: int, figs: Path) -> dict[str, Any]:
+    """render | model | signed difference at the series' floor (the floor row itself, or that
+    sample count re-rendered at ``resolution``); marks the floor row with its ``figure``."""
+    from . import figures
+
+    row = at_floor(rows)
+    shown: Mapping[str, Any] = row
+    if resolution != stage.resolution:
+        low = stage.resolution
+        stage.set_resolution(resolution)
+        shot = stage.render(row["samples"])
+        stage.set_resolution(low)
+        shown = {"samples": row["samples"], "seconds": shot.seconds, "resolution": resolution,
+                 **image_errors(shot, material, textures)}
+    name = f"{_slug(material.path)}_{stage.engine}_{mode}.png"
+    title = figures.triptych_title(material.path, stage.engine, mode, shown)
+    size = figures.save(figures.triptych(shown["_images"], title), figs / name)
+    row["figure"] = f"figures/{name}"
+    return {"file": row["figure"], "kind": "material", "title": title.replace("\n", "; "),
+            "material": material.path, "engine": stage.engine, "mode": mode,
+            **{k: shown[k] for k in ("samples", "seconds", "resolution", "max", "rmse", "p99")}, **size}
 
 
 def _file_slug(label: str) -> str:
@@ -782,9 +761,21 @@ def _slug(path: str) -> str:
 
 
 def markdown(s: Mapping[str, Any]) -> str:
+    from .figures import series_label
+
     lines = [f"# Source Phong accuracy report (Blender {s['blender']}, {s['resolution']} px,"
              f" {'quick' if s['quick'] else 'full'})", "",
-             "## Specular lobe under one point light (RMSE / engine specular peak)", "",
+             "## Verdicts (mean over materials; floor: the first sample count within"
+             f" {100 * FLOOR_TOLERANCE:.0f}% + 0.01 level of the lowest RMSE)", "",
+             "| engine · mode | floor RMSE | p99 there | samples | seconds | bound | measured | meets |",
+             "|---|---|---|---|---|---|---|---|"]
+    for v in s.get("verdicts", []):
+        lines.append(f"| {series_label(v['engine'], v['mode'])} | {v['floor_rmse']:.3g} | {v['p99']:.3g} |"
+                     f" {v['samples']} of {v['max_samples']} | {v['seconds']:.3g} | {v['bound']} | {v['measured']} |"
+                     f" {'yes' if v['meets'] else 'NO'} |")
+    lines += ["", "Figures and the extreme suite's verdict grid: report.html."
+              if s.get("figures") else (s.get("figures_note") or ""), ""]
+    lines += ["## Specular lobe under one point light (RMSE / engine specular peak)", "",
              "| engine/config | median | worst | n |", "|---|---|---|---|"]
     for key, v in s["specular_summary"].items():
         lines.append(f"| {key} | {100 * v['median']:.2f}% | {100 * v['worst']:.2f}% | {v['n']} |")
@@ -793,15 +784,8 @@ def markdown(s: Mapping[str, Any]) -> str:
     for r in s["specular"]:
         lines.append(f"| {r['engine']} | {r['config']} | {r['k']:g} | {100 * r['rel_rmse']:.2f}% |"
                      f" {100 * r['rel_rmse_best_scale']:.2f}% | {r['energy_ratio']:.3f} | {r['seconds']:.3f} |")
-    plot = s.get("plot", {})
-    lines += ["", "## Full images: error (8-bit sRGB levels) against render time", "",
-              "![error vs time](figures/error_vs_time.png)", ""]
-    if "x_seconds" in plot:
-        (xa, xb), (ya, yb) = plot["x_seconds"], plot["y_rmse_levels"]
-        legend = ", ".join(f"{c} = {k}" for k, c in zip(plot["series"], plot["colours"], strict=False))
-        lines += [f"Log-log axes: x = render seconds {xa:.3g} … {xb:.3g}, y = RMSE (8-bit levels) {ya:.3g} … {yb:.3g};"
-                  f" ticks at 1, 2, 5 × 10ⁿ (the longer ones at 10ⁿ). Points: the mean over materials at each sample"
-                  f" count. {legend}.", ""]
+    lines += ["", "## Full images: error (8-bit sRGB levels) against render time", ""]
+    lines += [f"![{f['title']}]({f['file']})" for f in s.get("figures", []) if f["kind"] != "material"] + [""]
     lines += ["### Error floor: the first sample count within "
               f"{100 * FLOOR_TOLERANCE:.0f}% (+0.01 level) of the lowest RMSE measured", "",
               "| engine | mode | material | floor RMSE | reached at samples | seconds | of max samples |",

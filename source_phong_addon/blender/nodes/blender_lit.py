@@ -236,10 +236,11 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
                  gbuffer: bool = False, specular_only: bool = True, name: str | None = None) -> Any:
     """A Principled BSDF with roughness from ``formula`` (sourceio / plumber), as those
     importers set it up: Specular IOR Level 0.5 (their value at $phongboost 1), no Fresnel
-    ranges, tint or mask. ``specular_only``: black base colour, so only the specular lobe shows.
+    ranges, tint or mask. ``specular_only``: black base colour, so only the specular lobe shows;
+    otherwise $basetexture is the Base Color and $bumpmap the normal, as those importers wire them.
     The exponent lives in a Value node ``sp_k`` (see :func:`set_anchor_exponent`)."""
 
-    from .material import _shading_normal, add_gbuffer_aovs
+    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, srgb_decode
 
     rough = lobe_fit.ANCHORS[formula]
     c = shader_constants(material, textures)
@@ -248,7 +249,15 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     mat, g = new_material(name or f"{_stem(material)} ({formula})")
     mat["source_phong_mode"] = f"anchor-{formula}"
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
-    normal = _shading_normal(g, material, None)
+    base_rgb, bump_rgb = (1.0, 1.0, 1.0), None
+    if not specular_only:
+        if textures.get("base") is not None:
+            base_rgb, _ = _image_lookup(g, textures["base"], uv)
+            if textures["base"].colour_space == "sRGB":
+                base_rgb = srgb_decode(g, base_rgb)
+        if textures.get("bump") is not None:
+            bump_rgb, _ = _image_lookup(g, textures["bump"], uv)
+    normal = _shading_normal(g, material, bump_rgb)
     bsdf = g.node("ShaderNodeBsdfPrincipled")
     bsdf.name = "sp_principled"
     bsdf.inputs["Roughness"].default_value = rough(k)
@@ -257,6 +266,8 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     bsdf.inputs[level].default_value = 0.5
     if specular_only:
         bsdf.inputs["Base Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    else:
+        g.feed(bsdf.inputs["Base Color"], base_rgb)
     mat["source_phong_k"] = float(k)
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(bsdf.outputs[0], out.inputs["Surface"])
