@@ -92,7 +92,7 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
     if not vmts:
         raise cli.UsageError(f"{folder}: no .vmt files")
     columns = min(COLUMNS, len(vmts))
-    entries, failed, tiles, lines = [], [], [], []
+    entries, failed, tiles, labels, lines = [], [], [], [], []
     for vmt in vmts:
         rel = vmt.relative_to(folder).with_suffix("")
         target = out / (str(rel).replace("/", "__") + ".exr")
@@ -102,16 +102,17 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
             failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
             lines.append(f"FAILED {rel}: {exc}")
             continue
-        row, col = divmod(len(tiles), columns)  # the sheet has no labels (no fonts): say where each tile is
+        row, col = divmod(len(tiles), columns)  # labels need matplotlib: say where each tile is too
         tiles.append(tile(entry.pop("_beauty")))
         entry["tile"] = [row, col]
         m = entry["metrics"]
+        labels.append(f"{rel.name}\nmax {m['max_all']:.3g}  RMSE {max(m['rmse']):.3g} (levels)")
         verdict = ("ok  " if entry["passes"] else "OVER") if args.mode == "source" else "    "
         lines.append(f"{verdict} tile {len(tiles)} (row {row}, col {col})  {str(rel):44s}"
                      f" max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}  p99 {max(m['p99']):.3f}"
                      f"  ({m['pixels']} px)")
         entries.append(entry)
-    sheet = str(contact_sheet(tiles, out / "contact_sheet.png", columns=columns)) if tiles else None
+    sheet = str(contact_sheet(tiles, out / "contact_sheet.png", columns=columns, labels=labels)) if tiles else None
     ok = not failed and all(e["passes"] for e in entries)
     payload = {"engine": args.engine, "mode": args.mode, "scene": args.scene, "contact_sheet": sheet,
                "columns": columns, "materials": entries, "failed": failed, "passes": ok}

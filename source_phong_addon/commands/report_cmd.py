@@ -3,7 +3,9 @@
 Renders the canonical sphere for the sample materials and the corpus's phong materials (a few
 with --quick) in Source-exact and Blender-lit mode, in Cycles and EEVEE, over a sweep of sample
 counts, plus the specular-lobe sweep (fit, Cycles OSL lobe, SourceIO / Plumber anchors) and the
-extreme suite. Writes DIR/report.md, DIR/summary.json (docs/report.md) and DIR/figures/*.png.
+extreme suite. Writes DIR/report.html (verdicts first, figures embedded), DIR/report.md,
+DIR/summary.json (docs/report.md) and, with matplotlib (``pip install 'source-phong[report]'``),
+DIR/figures/*.png; without it the rest is written and the output says how to get the figures.
 Exit 1 when the issue-6 bounds on the specular lobe are not met.
 """
 
@@ -80,7 +82,13 @@ def run(args: argparse.Namespace) -> int:
             ok &= v["median"] <= b["bsdf_median"] and v["worst"] <= b["bsdf_worst"]
         if key.endswith("/osl"):
             ok &= v["worst"] <= b["osl_worst"]
-    lines.append(f"wrote {Path(args.out) / 'report.md'} and summary.json")
-    cli.emit(args, {"out": args.out, "specular_summary": summary["specular_summary"], "ok": ok,
-                    "skipped": skipped}, "\n".join(lines))
+    for v in summary["verdicts"]:
+        lines.append(f"{v['engine']}/{v['mode']:9s} floor RMSE {v['floor_rmse']:7.3g} levels at {v['samples']:3d}"
+                     f" samples ({v['seconds']:.3g} s)  {'meets' if v['meets'] else 'MISSES'} {v['bound']}")
+    lines.append(f"wrote {Path(args.out) / 'report.html'}, report.md and summary.json")
+    if summary["figures_note"]:
+        lines.append(summary["figures_note"])
+    cli.emit(args, {"out": args.out, "specular_summary": summary["specular_summary"], "verdicts": summary["verdicts"],
+                    "ok": ok, "skipped": skipped, "figures": len(summary["figures"]),
+                    "figures_note": summary["figures_note"]}, "\n".join(lines))
     return cli.EXIT_OK if ok else cli.EXIT_FAILED

@@ -45,10 +45,12 @@ def available() -> bool:
 
 
 def _figure(width: float, height: float) -> Any:
+    """A Figure on an Agg canvas, ``width`` × ``height`` inches at DPI. Axes are placed by hand
+    (a layout engine costs several draws per figure, and the full report draws ~50)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
 
@@ -74,8 +76,9 @@ def error_vs_time(series: Mapping[str, Sequence[Mapping[str, float]]], bound: fl
     """RMSE and p99 (8-bit sRGB levels, the mean over materials) against the render's wall-clock
     time, log-log, one line per "engine/mode" of ``series`` (report.mean_series); each point is
     one sample count, written beside it. The 2/255 bound is the dotted line."""
-    fig = _figure(12.0, 5.0)
+    fig = _figure(14.0, 5.0)
     axes = fig.subplots(1, 2)
+    fig.subplots_adjust(left=0.055, right=0.79, bottom=0.11, top=0.87, wspace=0.2)
     for ax, metric, name in zip(axes, ("rmse", "p99"), ("RMSE", "99th-percentile error"), strict=True):
         for key, points in series.items():
             engine, mode = key.split("/")
@@ -93,7 +96,7 @@ def error_vs_time(series: Mapping[str, Sequence[Mapping[str, float]]], bound: fl
         ax.set_ylabel(f"{name} (8-bit sRGB levels)")
         ax.set_title(f"{name} against render time")
         ax.grid(True, which="both", alpha=0.25)
-    axes[0].legend(fontsize=8, loc="best")
+    axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     fig.suptitle(f"Full images against the model: mean over materials, one point per sample count"
                  f" (numbers: samples; values below {LOG_FLOOR:g} drawn at {LOG_FLOOR:g})", fontsize=10)
     return fig
@@ -102,8 +105,9 @@ def error_vs_time(series: Mapping[str, Sequence[Mapping[str, float]]], bound: fl
 def specular_vs_exponent(rows: Sequence[Mapping[str, Any]], bounds: Mapping[str, float]) -> Any:
     """The lobe alone under one point light: RMSE relative to the engine's specular peak, in %,
     against the exponent k (log-log), one line per "engine/config"; the bounds as horizontal lines."""
-    fig = _figure(9.0, 5.5)
+    fig = _figure(11.0, 5.5)
     ax = fig.subplots()
+    fig.subplots_adjust(left=0.08, right=0.7, bottom=0.1, top=0.93)
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["engine"], r["config"]), []).append(r)
@@ -123,7 +127,7 @@ def specular_vs_exponent(rows: Sequence[Mapping[str, Any]], bounds: Mapping[str,
     ax.set_ylabel("specular RMSE / engine specular peak (%)")
     ax.set_title("Specular lobe error against exponent (one point light, black world)")
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     return fig
 
 
@@ -136,18 +140,31 @@ def signed_difference(rendered: np.ndarray, expected: np.ndarray, mask: np.ndarr
     return np.where(mask, out, np.nan)
 
 
-def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], title: str, panel_px: int = 288) -> Any:
+def panel_size(resolution: int, least: int = 256) -> int:
+    """Panel width in pixels: the smallest whole multiple of ``resolution`` of at least ``least``
+    (whole multiples keep nearest-neighbour pixels square and even)."""
+    return resolution * max(1, -(-least // resolution))
+
+
+def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], title: str, panel_px: int | None = None) -> Any:
     """render | model | signed difference (diverging colour map, symmetric about 0, with its
-    colour bar in 8-bit levels), each panel ``panel_px`` pixels wide, under ``title``."""
+    colour bar in 8-bit levels), each panel ``panel_px`` pixels square (default
+    :func:`panel_size`), under ``title``."""
     rendered, expected, mask = images
+    panel_px = panel_px or panel_size(rendered.shape[1])
     diff = signed_difference(rendered, expected, mask)
     finite = diff[np.isfinite(diff)]
     peak = float(np.abs(finite).max()) if finite.size else 0.0
     # the scale: at least ±2 × the bound, so a Source-exact difference (within the bound) reads pale
     limit = max(2.0 * BOUND, math.ceil(peak))
-    inch = panel_px / DPI
-    fig = _figure(3 * inch + 1.4, inch + 0.9)
-    axes = fig.subplots(1, 3)
+    p, gap, bottom, head = panel_px / DPI, 0.08, 0.08, 0.75  # inches: panel, gaps, margin, titles above
+    width, height = 3 * p + 4 * gap + 1.0, p + bottom + head
+    fig = _figure(width, height)
+
+    def at(x: float, w: float) -> Any:
+        return fig.add_axes((x / width, bottom / height, w / width, p / height))
+
+    axes = [at(gap + i * (p + gap), p) for i in range(3)]
     for ax, img, name in zip(axes[:2], (rendered, expected), ("render", "model (core.model)"), strict=True):
         ax.imshow(to_8bit(img) / 255.0, interpolation="nearest")
         ax.set_title(name, fontsize=9)
@@ -157,11 +174,11 @@ def triptych(images: tuple[np.ndarray, np.ndarray, np.ndarray], title: str, pane
     cmap.set_bad("0.85")  # not measured: background and silhouette
     im = axes[2].imshow(diff, cmap=cmap, vmin=-limit, vmax=limit, interpolation="nearest")
     axes[2].set_title("render − model (grey: not measured)", fontsize=9)
-    fig.colorbar(im, ax=axes[2], label="8-bit sRGB levels", shrink=0.9)
+    fig.colorbar(im, cax=at(3 * (p + gap) + gap, 0.15), label="8-bit sRGB levels")
     for ax in axes:
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(title, fontsize=9, y=1.0 - 0.05 / height, va="top")
     return fig
 
 
@@ -175,12 +192,14 @@ def triptych_title(material: str, engine: str, mode: str, row: Mapping[str, Any]
 def contact_sheet(tiles: Sequence[np.ndarray], labels: Sequence[str], columns: int, tile_px: int = 160) -> Any:
     """Tiles (each (H, W, 3) sRGB 0..1) in a grid, each labelled under it (material, error)."""
     rows = -(-len(tiles) // columns)
-    inch = tile_px / DPI
-    fig = _figure(columns * (inch + 0.2), rows * (inch + 0.55))
-    axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
-    for ax in axes:
-        ax.set_axis_off()
-    for ax, t, label in zip(axes, tiles, labels, strict=False):
+    p, gap, text = tile_px / DPI, 0.1, 0.4  # inches: tile, gap, label lines under each tile
+    width, height = columns * (p + gap) + gap, rows * (p + text + gap) + gap
+    fig = _figure(width, height)
+    for i, (t, label) in enumerate(zip(tiles, labels, strict=True)):
+        r, c = divmod(i, columns)
+        x, y = gap + c * (p + gap), height - (gap + r * (p + text + gap) + p)
+        ax = fig.add_axes((x / width, y / height, p / width, p / height))
         ax.imshow(np.clip(t[..., :3], 0.0, 1.0), interpolation="nearest")
-        ax.set_title(label, fontsize=7)
+        ax.set_axis_off()
+        ax.set_title(label, fontsize=7, y=-0.02, va="top")
     return fig
