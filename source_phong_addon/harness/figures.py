@@ -201,5 +201,5 @@ def contact_sheet(tiles: Sequence[np.ndarray], labels: Sequence[str], columns: i
         ax = fig.add_axes((x / width, y / height, p / width, p / height))
         ax.imshow(np.clip(t[..., :3], 0.0, 1.0), interpolation="nearest")
         ax.set_axis_off()
-        ax.set_title(label, fontsize=7, y=-0.02, va="top")
+        ax.text(0.5, -0.03, label, transform=ax.transAxes, ha="center", va="top", fontsize=7)
     return fig

@@ -124,7 +124,7 @@ def test_contact_sheet_labels_each_tile(tmp_path):
     tiles = [np.full((8, 8, 3), 0.5)] * 3
     labels = [f"m{i}.vmt\nmax {i}.5  RMSE 0.{i} (levels)" for i in range(3)]
     fig = figures.contact_sheet(tiles, labels, columns=2)
-    assert [ax.get_title() for ax in fig.axes] == labels
+    assert [[t.get_text() for t in ax.texts] for ax in fig.axes] == [[label] for label in labels]
     path = contact_sheet(tiles, tmp_path / "s.png", columns=2, labels=labels)
     w, h = png_size(path.read_bytes())
     assert (w, h) == tuple(round(v * figures.DPI) for v in fig.get_size_inches())
