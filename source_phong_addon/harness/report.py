@@ -675,6 +675,9 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
     # EEVEE at 64 samples costs ~40 s a render on 2 CPU cores and is past its floor (1 sample), so
     # the full sweep stops at 32 there (the whole report stays under ~10 minutes)
     full_counts = {"cycles": (1, 2, 4, 8, 16, 32, 64), "eevee": (1, 2, 4, 8, 16, 32)}
+    # the anchors are references, not tuned here: every other count of the full sweep is enough
+    # to show where they converge, and keeps the report's time (EEVEE most) near what it was
+    anchor_counts = {"cycles": (1, 4, 16, 64), "eevee": (1, 4, 16)}
     lobe = SourceMaterial(path="lobe (F = 1, mask 1)", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
                           exponent=Exponent("constant", 16.0), fresnel_ranges=(1.0, 1.0, 1.0))
     summary: dict[str, Any] = {"format": "source-phong-report/2", "quick": quick, "resolution": resolution,
@@ -695,7 +698,8 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
         for material, textures in materials:
             for mode in MODES + ANCHOR_MODES:
                 try:
-                    rows = time_sweep(stage, material, textures, mode, (1, 4, 16) if quick else full_counts[engine])
+                    counts = (1, 4, 16) if quick else (anchor_counts if mode in ANCHOR_MODES else full_counts)[engine]
+                    rows = time_sweep(stage, material, textures, mode, counts)
                 except Exception as exc:  # noqa: BLE001 - one bad material is listed, the report goes on
                     summary["images"].append({"material": material.path, "engine": engine, "mode": mode,
                                               "error": f"{type(exc).__name__}: {exc}"})

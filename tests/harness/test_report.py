@@ -28,7 +28,9 @@ def test_quick_report_cycles(tmp_path, samples):
 
     vmt = sorted(samples.rglob("*.vmt"))[0]
     m, tex, _ = load(vmt)
-    summary = report.run_report(tmp_path, [(m, tex)], quick=True, resolution=32, engines=("cycles",))
+    # the figures re-rendered at their own resolution, as the full report does at >= 256 px
+    summary = report.run_report(tmp_path, [(m, tex)], quick=True, resolution=32, engines=("cycles",),
+                                figure_resolution=40)
     assert (tmp_path / "report.md").read_text().startswith("# Source Phong accuracy report")
     data = json.loads((tmp_path / "summary.json").read_text())
     assert data["format"] == "source-phong-report/2"
@@ -41,6 +43,8 @@ def test_quick_report_cycles(tmp_path, samples):
     marked = {(r["mode"], r["figure"]) for r in summary["images"] if "figure" in r}
     assert {mode for mode, _ in marked} == set(report.MODES + report.ANCHOR_MODES)
     assert {f for _, f in marked} == {f["file"] for f in data["figures"] if f["kind"] == "material"}
+    assert all(f["resolution"] == 40 for f in data["figures"] if f["kind"] == "material")
+    assert all(r["resolution"] == 32 for r in data["images"])
     s = summary["specular_summary"]
     assert s["cycles/bsdf"]["median"] <= 0.05 and s["cycles/bsdf"]["worst"] <= 0.10
     assert s["cycles/osl"]["worst"] <= 0.02
