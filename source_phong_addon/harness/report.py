@@ -1,11 +1,12 @@
 """The accuracy report: error against render time for both modes and both engines.
 
 ``source-phong report [--quick] --out DIR`` (commands/report_cmd.py) renders the canonical
-scenes for the sample and corpus materials in Source-exact and Blender-lit mode, in Cycles and
-EEVEE, over a sweep of sample counts, and writes DIR/report.md, PNG figures and
-DIR/summary.json (schema: docs/report.md). Besides the full images it measures the specular
-lobe alone (k sweep under one point light), the Blender-lit fit beside the Principled BSDF
-setups of other importers (core.lobe_fit anchors) on the same renders, and an extreme suite.
+scenes for the sample and corpus materials in Source-exact and Blender-lit mode and as the
+Principled BSDF setups of other importers (core.lobe_fit anchors), in Cycles and EEVEE, over a
+sweep of sample counts, and writes DIR/summary.json (schema: docs/report.md), DIR/report.md,
+DIR/report.html (report_html.py: verdicts first) and, with matplotlib, DIR/figures/*.png
+(figures.py). Besides the full images it measures the specular lobe alone (k sweep under one
+point light), the Blender-lit fit beside the anchors on the same renders, and an extreme suite.
 
 Everything here runs inside one Blender (bpy) process; renders reuse one scene per
 (scene, engine) and retarget materials (set_exponent) so EEVEE compiles few shaders.
@@ -622,7 +623,9 @@ FIGURE_RESOLUTION = 256  # the full report's per-material figures are rendered a
 def verdicts(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
     """For each engine and mode (the mean over materials): the error floor, the sample count and
     render time that reach it, and whether the mode meets its bound: Source-exact within 2/255 on
-    every pixel of every render; Blender-lit the lobe bounds (SPECULAR_BOUNDS, fitted GGX); the
+    every pixel of every material at 1 sample (pixel-centre rays: more samples average the
+    G-buffer the model reads, and the shading of an averaged normal is not the average of the
+    shadings, docs/blender_lit.md); Blender-lit the lobe bounds (SPECULAR_BOUNDS, fitted GGX); the
     anchors are held to Blender-lit's lobe bound, for comparison (they claim none)."""
     b = summary["bounds"]
     lobe = summary["specular_summary"]
@@ -634,9 +637,13 @@ def verdicts(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
         images = [r for r in summary["images"] if r["engine"] == engine and r["mode"] == mode]
         failed = sum("error" in r for r in images)
         if mode == "source":
-            worst = max(r["max"] for r in images if "max" in r)
-            bound = f"max ≤ {BOUND:g}/255 on every pixel, sample count and material"
-            measured, meets = f"worst max {worst:.2f} levels", worst <= BOUND
+            one = [r["max"] for r in images if "max" in r and r["samples"] == 1]
+            more = [r["max"] for r in images if "max" in r and r["samples"] > 1]
+            worst = max(one, default=float("inf"))
+            bound = f"max ≤ {BOUND:g}/255 on every pixel and material at 1 sample"
+            measured = f"worst max {worst:.3g} levels at 1 sample" + (
+                f", {max(more):.3g} at more (averaged G-buffer)" if more else "")
+            meets = worst <= BOUND
         else:
             stats = lobe.get(f"{engine}/{'bsdf' if mode == 'blender' else mode}")
             bound = (f"lobe RMSE / peak: median ≤ {100 * b['bsdf_median']:g}%, worst ≤ {100 * b['bsdf_worst']:g}%"
