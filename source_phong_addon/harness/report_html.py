@@ -118,8 +118,9 @@ def html_page(s: Mapping[str, Any], out: Path) -> str:
             " (core.model) on non-silhouette pixels; seconds: wall-clock of one render.</p>",
             "<h2>Verdicts: which mode and engine, and how long until it is at its floor</h2>",
             "<p>Mean over materials; the floor is the first sample count within 10% + 0.01 level of the lowest"
-            " RMSE measured. SourceIO's and Plumber's Principled setups are held to Blender-lit's bound for"
-            " comparison.</p>", *verdict_table(s)]
+            " RMSE measured; the seconds of a series' first render include its shader compilation (EEVEE"
+            " compiles each material once). SourceIO's and Plumber's Principled setups are held to"
+            " Blender-lit's bound for comparison.</p>", *verdict_table(s)]
     figs = s.get("figures", [])
     if s.get("figures_note"):
         body.append(f'<p class="note">{_esc(s["figures_note"])}</p>')
