@@ -1,0 +1,51 @@
+"""The model's outputs are bit-identical to its stored goldens (tests/core/model_golden.py).
+
+A refactor of core/model.py must not change one bit of rgb, alpha, the shading normal or any
+term on these cases. A change of an engine rule updates the goldens explicitly:
+SOURCE_PHONG_UPDATE_GOLDENS=1 (see model_golden.py); a missing golden fails.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from . import model_golden as mg
+
+CASES = mg.cases()
+UPDATE = os.environ.get(mg.UPDATE_ENV) == "1"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _update_goldens():
+    if UPDATE:
+        mg.update_all()
+
+
+def test_cases_have_distinct_names():
+    assert len({mg.key(c.name) for c in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("kind", mg.GBUFFERS)
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_model_is_bit_identical_to_its_golden(case, kind):
+    if not mg.path(kind).is_file():
+        pytest.fail(f"missing golden {mg.path(kind).name}: generate it with {mg.UPDATE_ENV}=1")
+    golden, inputs = mg.read(kind)
+    k = mg.key(case.name)
+    if k not in golden:
+        pytest.fail(f"no golden for {case.name!r}: regenerate with {mg.UPDATE_ENV}=1")
+    stored_inputs = inputs[k].partition("\n")[2]
+    assert stored_inputs == case.inputs, (
+        f"{case.name}: the resolved material or its textures changed (resolver / texture loader, not the "
+        f"model); check the change, then regenerate with {mg.UPDATE_ENV}=1")
+    got = mg.run(case, kind)
+    want = golden[k]
+    assert sorted(got) == sorted(want)
+    for name, value in want.items():
+        assert got[name].shape == value.shape, f"{case.name} {kind} {name}: shape {got[name].shape} != {value.shape}"
+        if not np.array_equal(got[name], value):
+            diff = np.abs(got[name].astype(np.float64) - value).max()
+            pytest.fail(f"{case.name} on the {kind} G-buffer: {name} differs (max |diff| {diff:.3g})")
