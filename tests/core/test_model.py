@@ -802,14 +802,14 @@ def test_property_exponent_to_infinity_narrows_the_lobe():
 
 def test_fast_sampler_equals_texture_sample():
     # the model's prepared bilinear lookup is texture.sample (repeat, clamp, strips), to float32 precision
-    from source_phong_addon.core.model import _Sampler
+    from source_phong_addon.core.sampler import Sampler
     from source_phong_addon.core.texture import sample
 
     rng = np.random.default_rng(3)
     uv = rng.uniform(-2, 3, (5000, 2))
     for shape, clamp in (((8, 16, 4), False), ((8, 16, 4), True), ((1, 32, 4), False), ((3, 5, 4), False)):
         t = texture("base", rng.uniform(-2, 2, shape), clamp=clamp)
-        assert np.abs(_Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
+        assert np.abs(Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
 
 
 def test_non_finite_texels_stay_finite():

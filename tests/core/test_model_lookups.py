@@ -1,17 +1,18 @@
-"""The model's fast paths (core/model.py, issue 4's speed target) against their plain forms:
+"""The model's fast paths (core/sampler.py) against their plain forms:
 textures sharing a lattice looked up together, reused scratch buffers, cube faces by index,
 blocks of any size. Each fast path must give exactly the values of the plain one.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 from types import MappingProxyType
 
 import numpy as np
 import pytest
 
-from source_phong_addon.core import model
+from source_phong_addon.core import model, sampler
 from source_phong_addon.core.lights import Light
 from source_phong_addon.core.model import GBuffer, cube_face_coordinates, evaluate
 from source_phong_addon.core.params import (
@@ -52,9 +53,9 @@ def uvs(rng: np.random.Generator, n: int = 4000) -> np.ndarray:
                                                      (16, 16, False, True), (6, 10, True, True), (1, 12, False, False)])
 def test_shared_sampler_gives_each_texture_its_own_float32_values(h, w, clamp_s, clamp_t):
     rng = np.random.default_rng(h * w + clamp_s + 2 * clamp_t)
-    samplers = {r: model._Sampler(tex(r, rng, h, w, clamp_s, clamp_t, -2.0, 3.0), channels=ch)
+    samplers = {r: sampler.Sampler(tex(r, rng, h, w, clamp_s, clamp_t, -2.0, 3.0), channels=ch)
                 for r, ch in zip(ROLES, (4, 4, 4, 3), strict=True)}
-    joint = model._Sampler.shared(samplers)
+    joint = sampler.Sampler.shared(samplers)
     uv = uvs(rng)
     got = joint.lookup(uv)
     assert set(got) == set(ROLES)
@@ -71,19 +72,19 @@ def test_shared_sampler_gives_each_texture_its_own_float32_values(h, w, clamp_s,
 def test_shared_sampler_refuses_textures_on_different_lattices():
     rng = np.random.default_rng(1)
     with pytest.raises(ValueError, match="lattice"):
-        model._Sampler.shared({"base": model._Sampler(tex("base", rng, 8, 8)),
-                               "bump": model._Sampler(tex("bump", rng, 8, 16))})
+        sampler.Sampler.shared({"base": sampler.Sampler(tex("base", rng, 8, 8)),
+                               "bump": sampler.Sampler(tex("bump", rng, 8, 16))})
     with pytest.raises(ValueError, match="lattice"):
-        model._Sampler.shared({"base": model._Sampler(tex("base", rng, 8, 8)),
-                               "bump": model._Sampler(tex("bump", rng, 8, 8, clamp_s=True))})
+        sampler.Sampler.shared({"base": sampler.Sampler(tex("base", rng, 8, 8)),
+                               "bump": sampler.Sampler(tex("bump", rng, 8, 8, clamp_s=True))})
 
 
 def test_textures_are_grouped_by_lattice_and_constants_stay_alone():
     rng = np.random.default_rng(2)
-    samplers = {"base": model._Sampler(tex("base", rng, 8, 8)), "bump": model._Sampler(tex("bump", rng, 8, 8)),
-                "exponent": model._Sampler(tex("exponent", rng, 4, 8)),
-                "selfillummask": model._Sampler(tex("selfillummask", rng, 1, 1), channels=3)}
-    groups = model._shared_samplers(samplers)
+    samplers = {"base": sampler.Sampler(tex("base", rng, 8, 8)), "bump": sampler.Sampler(tex("bump", rng, 8, 8)),
+                "exponent": sampler.Sampler(tex("exponent", rng, 4, 8)),
+                "selfillummask": sampler.Sampler(tex("selfillummask", rng, 1, 1), channels=3)}
+    groups = sampler.shared_samplers(samplers)
     members = sorted(tuple(sorted(role for role, _, _ in g.members)) for g in groups)
     assert members == [("base", "bump"), ("exponent",), ("selfillummask",)]
     uv = uvs(rng, 500)
@@ -96,8 +97,8 @@ def test_textures_are_grouped_by_lattice_and_constants_stay_alone():
 
 def test_scratch_buffers_are_reused_without_overwriting_returned_texels():
     rng = np.random.default_rng(4)
-    s = model._Sampler(tex("base", rng, 16, 16))
-    scratch = model._Scratch()
+    s = sampler.Sampler(tex("base", rng, 16, 16))
+    scratch = sampler.Scratch()
     uv1, uv2 = uvs(rng, 300), uvs(rng, 200)  # the second block is smaller: a view of the same buffer
     first = s(uv1[:, 0], uv1[:, 1], scratch=scratch)
     kept = first.copy()
@@ -138,12 +139,12 @@ def test_evaluate_with_shared_lookups_equals_one_lookup_per_texture(monkeypatch,
     def one_per_texture(samplers):
         out = []
         for role, s in samplers.items():
-            s = model.copy.copy(s)
+            s = copy.copy(s)
             s.members = ((role, 0, s.channels),)
             out.append(s)
         return out
 
-    monkeypatch.setattr(model, "_shared_samplers", one_per_texture)
+    monkeypatch.setattr(model, "shared_samplers", one_per_texture)
     separate = evaluate(m, textures, g, (0.3, -5.0, 1.0), lights, amb, envmap=cube, terms=True)
     assert np.array_equal(fused.rgb, separate.rgb)
     assert np.array_equal(fused.alpha, separate.alpha)

@@ -1,0 +1,211 @@
+"""spec §7 "constants resolved on the CPU": what the skin shader runs with for a material, each
+value made finite (core/model.py's numerics), and which textures the shader reads for them."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .params import SourceMaterial
+from .sampler import FLT_MAX
+from .texture import Texture
+
+
+def _finite(value: float, default: float, name: str, warnings: list[str]) -> float:
+    value = float(value)
+    if math.isfinite(value):
+        return value
+    if math.isnan(value):
+        warnings.append(f"{name} is NaN; using its runtime default {default}")
+        return float(default)
+    warnings.append(f"{name} is {value}; using {math.copysign(FLT_MAX, value):.7g} (FLT_MAX)")
+    return math.copysign(FLT_MAX, value)
+
+
+def _finite3(value: Sequence[float], default: Sequence[float], name: str, warnings: list[str]) -> np.ndarray:
+    pairs = enumerate(zip(value, default, strict=True))
+    return np.array([_finite(v, d, f"{name}[{i}]", warnings) for i, (v, d) in pairs])
+
+
+@dataclass(frozen=True)
+class EnvConstants:
+    """spec §2.11: the envmap constants of the skin path."""
+
+    tint: np.ndarray  # (3,) $envmaptint
+    fresnel: float  # $envmapfresnel
+    nmae: float  # $normalmapalphaenvmapmask as 0 / 1 (a lerp factor)
+    scale: float  # ENV_MAP_SCALE of the profile (spec §2.12)
+
+
+@dataclass(frozen=True)
+class SelfIllumConstants:
+    """spec §2.9."""
+
+    tint: np.ndarray  # (3,) $selfillumtint
+    fresnel: bool  # $selfillumfresnel
+    min_max_exp: np.ndarray  # (3,) $selfillumfresnelminmaxexp
+
+
+@dataclass(frozen=True)
+class ShaderConstants:
+    """spec §7 "constants resolved on the CPU", taken from a SourceMaterial and made finite."""
+
+    skin: bool
+    fast: bool
+    bamask: float
+    invert: float
+    boost: float
+    ranges: tuple[float, float, float]
+    exp_source: str
+    exp_value: float
+    exp_factor: float
+    tint: np.ndarray | None  # None: albedo tint lerp(1, base, e.g)
+    half_lambert: bool
+    luminance_mask: float
+    rim_on: bool
+    rim_exponent: float
+    rim_boost: float
+    rim_ctl: float
+    env: EnvConstants | None
+    selfillum: SelfIllumConstants | None
+    blendtint: bool
+    blend_over: float
+    color: np.ndarray
+    alpha: float
+    roles: frozenset[str]
+    warnings: tuple[str, ...] = field(default=())
+
+
+def _bound_roles(material: SourceMaterial, textures: Mapping[str, Texture], w: list[str]) -> set[str]:
+    """The texture roles the shader binds: a combo needs both the material's slot and a texture."""
+    roles = set()
+    for role in material.textures:
+        if role in textures:
+            roles.add(role)
+        elif role in ("lightwarp", "phongwarp", "selfillummask", "detail"):
+            w.append(f"{material.path}: no texture given for ${role}; that combo is left out")
+        elif role != "envmap":
+            w.append(f"{material.path}: no texture given for '{role}'; using the engine's stand-in")
+    if "detail" in roles:
+        w.append(f"{material.path}: detail textures are not modelled (spec §2.9 note); ignored")
+        roles.discard("detail")
+    return roles
+
+
+def _exponent_constants(material: SourceMaterial, w: list[str]) -> tuple[str, float, float]:
+    """spec §2.5: (source, value, factor) of the exponent."""
+    ex = material.exponent
+    exp_source = ex.source
+    if exp_source in ("texture", "factor"):
+        exp_value = 150.0  # unused: k comes from the texture (white stand-in -> 150) or the factor
+    elif math.isnan(ex.value):
+        # C++ (spec §1.1): only a value > 0 counts, and NaN > 0 is false -> c11.w = -1 (texture, or 0
+        # in FASTPATH); the model follows the same comparison.
+        w.append("$phongexponent is NaN; treated as undefined (exponent texture)")
+        exp_source, exp_value = ("fastpath", 0.0) if material.fastpath else ("texture", 150.0)
+    else:
+        exp_value = _finite(ex.value, 150.0, "$phongexponent", w)
+    return exp_source, exp_value, _finite(ex.factor, 0.0, "$phongexponentfactor", w)
+
+
+def _tint_constant(material: SourceMaterial, w: list[str]) -> np.ndarray | None:
+    if material.tint is None:
+        return None
+    tint = _finite3(material.tint, (1.0, 1.0, 1.0), "$phongtint", w)
+    return None if tint[0] < 0.0 else tint  # spec §2.6: c26.r >= 0 is tested; negative r: albedo tint
+
+
+def _env_constants(material: SourceMaterial, w: list[str]) -> EnvConstants | None:
+    e = material.envmap
+    if e is None:
+        return None
+    return EnvConstants(tint=_finite3(e.tint, (1.0, 1.0, 1.0), "$envmaptint", w),
+                        fresnel=_finite(e.fresnel, 0.0, "$envmapfresnel", w),
+                        nmae=1.0 if e.normalmap_alpha_mask else 0.0, scale=_finite(e.scale, 1.0, "ENV_MAP_SCALE", w))
+
+
+def _selfillum_constants(material: SourceMaterial, w: list[str]) -> SelfIllumConstants | None:
+    s = material.selfillum
+    if s is None:
+        return None
+    return SelfIllumConstants(
+        tint=_finite3(s.tint, (1.0, 1.0, 1.0), "$selfillumtint", w), fresnel=bool(s.fresnel),
+        min_max_exp=_finite3(s.fresnel_min_max_exp, (0.0, 1.0, 1.0), "$selfillumfresnelminmaxexp", w))
+
+
+def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) -> ShaderConstants:
+    """The constants the shader runs with; a combo needs both the material's slot and a texture."""
+    w: list[str] = []
+    roles = _bound_roles(material, textures, w)
+    fast = bool(material.fastpath)
+    boost = _finite(material.boost, 1.0, "$phongboost", w)
+    r = _finite3(material.fresnel_ranges, (0.0, 0.5, 1.0), "$phongfresnelranges", w)
+    exp_source, exp_value, exp_factor = _exponent_constants(material, w)
+    tint = _tint_constant(material, w)
+    rim = material.rim
+    env = _env_constants(material, w)
+    selfillum = _selfillum_constants(material, w)
+    if not material.phong:
+        w.append(f"{material.path}: $phong does not run the skin path (spec §0); specular and rim are off")
+    return ShaderConstants(
+        skin=bool(material.phong),
+        fast=fast,
+        bamask=1.0 if material.basemap_alpha_phong_mask else 0.0,
+        invert=1.0 if material.invert_phong_mask else 0.0,
+        boost=boost,
+        ranges=(float(r[0]), float(r[1]), float(r[2])),
+        exp_source=exp_source,
+        exp_value=exp_value,
+        exp_factor=exp_factor,
+        tint=tint,
+        half_lambert=bool(material.half_lambert),
+        luminance_mask=_finite(material.luminance_phong_mask, 0.0, "$basemapluminancephongmask", w),
+        rim_on=bool(rim.enabled) and material.phong,
+        rim_exponent=max(_finite(rim.exponent, 4.0, "$rimlightexponent", w), 1.0),  # spec §1.1 max(v, 1)
+        rim_boost=_finite(rim.boost, 1.0, "$rimlightboost", w),
+        rim_ctl=0.0 if fast else _finite(rim.mask, 0.0, "$rimmask", w),  # spec §1.2: fastpath rim mask 0
+        env=env,
+        selfillum=selfillum,
+        blendtint=bool(material.blend_tint_by_base_alpha),
+        blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
+        color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),
+        alpha=min(max(_finite(material.alpha, 1.0, "$alpha", w), 0.0), 1.0),
+        roles=frozenset(roles),
+        warnings=tuple(w),
+    )
+
+
+def constant_exponent(c: ShaderConstants) -> float | None:
+    """k when it does not depend on the exponent texture (spec §2.5), else None."""
+    if c.fast:
+        # spec §1.2: k = max(c11.w, 0); c11.w = $phongexponent if > 0, the factor (MP) if set, else -1
+        if c.exp_source in ("fastpath", "constant"):
+            return max(c.exp_value, 0.0)
+        if c.exp_source == "factor":
+            return max(c.exp_factor, 0.0)
+        return 0.0
+    if c.exp_source == "constant" or (c.exp_source == "fastpath" and c.exp_value > 0.0):
+        return c.exp_value
+    return None
+
+
+def needs_exponent_texture(c: ShaderConstants) -> bool:
+    """The shader reads the exponent texture: for k (spec §2.5), the albedo tint's e.g (§2.6) or
+    the rim mask's e.a (§2.10); never in FASTPATH (spec §1.2)."""
+    return not c.fast and "exponent" in c.roles and (
+        c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
+
+
+def uv_lookups(c: ShaderConstants) -> tuple[str, ...]:
+    """The bound textures the shader reads at the G-buffer UV for these constants."""
+    wanted = {
+        "base": True,
+        "bump": not c.fast and not c.bamask,  # bamask: flat normal, base alpha mask
+        "exponent": needs_exponent_texture(c),
+        "selfillummask": c.selfillum is not None and not c.selfillum.fresnel,
+    }
+    return tuple(r for r in wanted if r in c.roles and wanted[r])
+
