@@ -162,8 +162,6 @@ def scene_from_dict(data: Any, where: str = "scene") -> Scene:
     """Parse and check a scene description; errors name ``where`` and the key path."""
     if not isinstance(data, Mapping):
         raise ValueError(f"{where}: expected a JSON object, got {type(data).__name__}")
-    if data.get("format") == RENDER_FORMAT:
-        data = _from_render_description(data, where)
     if data.get("format") != SCENE_FORMAT:
         raise ValueError(f"{where}: format: expected {SCENE_FORMAT!r}, got {data.get('format')!r}")
     known = {"format", "engine", "resolution", "camera", "lights", "ambient_cube", "material", "roots", "profile",
@@ -232,36 +230,6 @@ def scene_from_dict(data: Any, where: str = "scene") -> Scene:
         engine=str(data.get("engine", "")), gbuffer=MappingProxyType(layout), gbuffer_file=str(gb.get("file", "")),
         notes=notes if isinstance(notes, Mapping) else {"value": notes},
     )
-
-
-RENDER_FORMAT = "source-phong-render/1"  # the render harness's OUT.json (harness/render.py), also read
-
-
-def _from_render_description(data: Mapping[str, Any], where: str) -> dict[str, Any]:
-    """Map the harness's ``source-phong-render/1`` description onto this format (same lights,
-    cube and channel names; the camera gives position and fov only)."""
-    cam = data.get("camera", {})
-    if not isinstance(cam, Mapping):
-        raise ValueError(f"{where}: camera: expected an object")
-    kinds = {"Beauty": "beauty", "Position": "position", "Normal": "normal", "UV": "uv", "Coverage": "coverage"}
-    layers = data.get("layers", {})
-    if not isinstance(layers, Mapping):
-        raise ValueError(f"{where}: layers: expected an object")
-    projection = {"PERSP": "perspective", "ORTHO": "orthographic"}.get(str(cam.get("type", "PERSP")), "perspective")
-    out = {
-        "format": SCENE_FORMAT,
-        "engine": data.get("engine", ""),
-        "resolution": data.get("resolution", [0, 0]),
-        "camera": {"position": cam.get("position"), "projection": projection,
-                   **({"fov": cam["fov"]} if "fov" in cam else {})},
-        "lights": data.get("lights", []),
-        "ambient_cube": data.get("ambient_cube", [[0.0, 0.0, 0.0]] * 6),
-        "material": data.get("material", ""),
-        "profile": data.get("profile", "sdk2013-mp"),
-        "gbuffer": {"layers": {kinds[k]: {"channels": list(v)} for k, v in layers.items() if k in kinds}},
-        "notes": {"from": RENDER_FORMAT, "scene": data.get("scene"), "samples": data.get("samples")},
-    }
-    return out
 
 
 def read_scene(path: str | Path) -> Scene:

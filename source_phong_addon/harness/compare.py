@@ -112,7 +112,7 @@ def compare_render(
     """The ``reference`` command's path on a render, then :func:`compare_files`: the model is
     evaluated on the render's own G-buffer, written to ``reference_exr`` (default: beside the
     render, ``<name>.ref.exr``) and compared with the beauty."""
-    from ..commands.reference_cmd import reference
+    from ..core.reference import reference
 
     render_exr = Path(render_exr)
     ref = Path(reference_exr) if reference_exr else render_exr.with_name(render_exr.stem + ".ref.exr")

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from source_phong_addon import cli
-from source_phong_addon.commands.reference_cmd import reference
 from source_phong_addon.core import scene as sc
 from source_phong_addon.core.ambient_cube import AmbientCube
 from source_phong_addon.core.lights import light_from_blender
 from source_phong_addon.core.model import evaluate
 from source_phong_addon.core.params import Exponent, Rim, SourceMaterial, TextureSlot
+from source_phong_addon.core.reference import reference
 from source_phong_addon.core.texture import Texture
 
 SAMPLE = "sample_vmts/materials/models/sample"

@@ -79,28 +79,6 @@ def test_scene_json_syntax_error_has_line_and_column(tmp_path):
         sc.read_scene(path)
 
 
-def test_the_render_harness_description_is_read_too(tmp_path):
-    # harness/render.py writes "source-phong-render/1"; the reference command reads it unchanged
-    light = light_from_blender("POINT", (1, 1, 1), 100.0, (1, 2, 3))
-    data = {
-        "format": "source-phong-render/1", "material": "m.vmt", "profile": "sdk2013-mp", "scene": "sphere",
-        "engine": "cycles", "samples": 1, "resolution": [8, 8],
-        "camera": {"position": [0, -4, 0], "forward": [0, 1, 0], "up": [0, 0, 1], "type": "PERSP", "fov": 0.7},
-        "object": {}, "lights": [sc.light_to_dict(light)], "ambient_cube": [[0.1, 0.2, 0.3]] * 6, "node_group": "",
-        "layers": {"Beauty": ["Beauty.R", "Beauty.G", "Beauty.B", "Beauty.A"],
-                   "Position": ["Position.X", "Position.Y", "Position.Z"],
-                   "Normal": ["Normal.X", "Normal.Y", "Normal.Z"], "UV": ["UV.U", "UV.V"], "Coverage": ["Coverage.A"]},
-        "notes": "rows top first",
-    }
-    path = tmp_path / "out.json"
-    path.write_text(json.dumps(data))
-    scene = sc.read_scene(path)
-    assert scene.camera.position == (0.0, -4.0, 0.0) and scene.camera.fov == 0.7
-    assert scene.lights == (light,) and scene.ambient_cube == AmbientCube.uniform((0.1, 0.2, 0.3))
-    assert scene.gbuffer["uv"] == ChannelSpec(("UV.U", "UV.V"))
-    assert scene.gbuffer["coverage"].channels == ("Coverage.A",)
-
-
 def test_exr_multi_part_round_trip_by_name(tmp_path):
     rng = np.random.default_rng(1)
     channels = {f"ViewLayer.{layer}.{c}": rng.normal(size=(5, 7)).astype(np.float32)
