@@ -28,9 +28,10 @@ Where the engine is undefined or would produce NaN/Inf, the model makes a docume
   runtime default and ±inf becomes ±FLT_MAX; a warning names the field. NaN texels become 0 and
   texels are clamped to ±1e30 (inf included). G-buffer pixels with non-finite inputs are left out
   (rgb 0, alpha 0).
-* Textures are filtered as stored, in float32 (texel lerp), with coordinates and weights found in
-  float64. A texel combined only with constants stays float32 (numpy keeps float32 for a Python
-  float operand: 2·bump − 1, the albedo tint lerp(1, base, e.g), the rim mask, 1 + factor·e.r,
+* Textures are filtered in float32 (texel lerp), with coordinates and weights found in float64;
+  sRGB textures are decoded per texel first (spec Q5), raw ones filtered as stored. The base
+  colour is float64 from step 1 on; any other texel combined only with constants stays float32
+  (numpy keeps float32 for a Python float operand: 2·bump − 1, the rim mask, 1 + factor·e.r,
   mask·boost under a phong warp); its rounding (~6e-8) is far below the texel's own 1/255 step,
   and the first product with a float64 term (a light, N·L, the ambient cube) is float64.
 * A zero-length shading normal (a bad normal map texel such as (128,128,128)): the engine's
@@ -66,7 +67,6 @@ from .sampler import (
     blocks,
     constant_texels,
     cube_face_coordinates,
-    decode,
     envmap_from_textures,
     finite_texture,
     gather_rows,
@@ -237,10 +237,10 @@ def read_texels(uv_samplers: Sequence[Sampler], uv: np.ndarray, scratch: Scratch
 # --- spec §7, one function per step -----------------------------------------------------------------
 
 
-def base_colour(base_sampler: Sampler | None, texels: Texels) -> tuple[np.ndarray, np.ndarray]:
-    """§7 step 1: base = srgb_to_linear(base.rgb) (spec §2.14), alpha linear; white without a
-    base texture."""
-    base4 = decode(base_sampler, texels.base)
+def base_colour(texels: Texels) -> tuple[np.ndarray, np.ndarray]:
+    """§7 step 1: base = srgb_to_linear(base.rgb) (spec §2.14; the sampler decodes each texel
+    before filtering, spec Q5), alpha linear; white without a base texture. float64 from here on."""
+    base4 = np.asarray(texels.base, dtype=np.float64)
     return base4[:3], base4[3]
 
 
@@ -529,7 +529,7 @@ class Bound:
 def surface(b: Bound, px: Pixels, texels: Texels) -> Surface:
     """spec §7 steps 1-5 of one block."""
     c = b.c
-    base, base_alpha = base_colour(b.samplers.get("base"), texels)  # step 1
+    base, base_alpha = base_colour(texels)  # step 1
     normal_ts, mask = tangent_normal_and_mask(c, texels, base, base_alpha, px.normal is not None)  # step 2
     normal, bad = shading_normal(px, normal_ts)  # step 3
     view, normal = view_vector(px, b.eye, normal, bad)  # step 4

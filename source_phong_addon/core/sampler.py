@@ -44,6 +44,18 @@ def srgb_to_linear_in_place(c: np.ndarray) -> np.ndarray:
 
 
 
+def linear_texels(tex: Texture, frame: int = 0) -> np.ndarray:
+    """One frame's texels (H, W, 4) float32 as the shader's filter sees them: an sRGB texture is
+    decoded per texel, before filtering (spec §2.14, Q5 decided: D3D10-class hardware decodes
+    each texel, then blends); alpha stays linear. Decoded in float64, stored float32 (rounding
+    ~6e-8 relative, far below a texel's 1/255 step), kept within ±TEXEL_MAX."""
+    image = np.asarray(tex.pixels[frame % tex.frames], dtype=np.float32)
+    if tex.colour_space != "sRGB":
+        return image
+    rgb = np.clip(srgb_to_linear(image[..., :3]), -TEXEL_MAX, TEXEL_MAX)
+    return np.concatenate([rgb.astype(np.float32), image[..., 3:]], axis=-1)
+
+
 def finite_texture(tex: Texture) -> Texture:
     """NaN texels -> 0, others clamped to ±TEXEL_MAX (±inf included); a copy only when needed."""
     px = tex.pixels
@@ -88,11 +100,10 @@ class Sampler:
     def __init__(self, tex: Texture, frame: int = 0, channels: int = 4, tables: bool = True) -> None:
         """``tables=False`` defers the tables to the first lookup (a texture only read through a
         shared sampler never needs its own)."""
-        self._image = np.asarray(tex.pixels[frame % tex.frames][..., :channels], dtype=np.float32)
+        self._image = linear_texels(tex, frame)[..., :channels]
         self.h, self.w = int(self._image.shape[0]), int(self._image.shape[1])
         self.channels = channels
         self.clamp_s, self.clamp_t = tex.clamp_s, tex.clamp_t
-        self.colour_space = tex.colour_space
         self.constant = self._image[0, 0].astype(np.float64) if self.h == self.w == 1 else None
         # start index j = clip(x + 1, 0, w) into [t0, t0 .. t(w-1), t(w-1)] when clamped, else x mod w
         self.row_w = self.w + 1 if self.clamp_s else self.w
@@ -258,16 +269,6 @@ def shared_samplers(samplers: Mapping[str, Sampler]) -> list[Sampler]:
     return out
 
 
-def decode(tex: Sampler | None, rgba: np.ndarray) -> np.ndarray:
-    """spec §2.14: sRGB textures are decoded to linear by the sampler (alpha stays linear)."""
-    if tex is not None and tex.colour_space == "sRGB":
-        out = np.empty(rgba.shape)
-        out[...] = rgba  # float32 texels to float64: exact
-        srgb_to_linear_in_place(out[:3])
-        return out
-    return np.asarray(rgba)
-
-
 # Per face +X,-X,+Y,-Y,+Z,-Z: the sign of sc (-z, z, x, x, x, -x) and of tc (-y, -y, z, -z, -y, -y).
 _SC_SIGN = np.array([-1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
 _TC_SIGN = np.array([-1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
@@ -381,8 +382,6 @@ def envmap_from_textures(textures: Mapping[str, Texture]) -> list[np.ndarray] | 
     if tex.colour_space == "sRGB":
         faces = np.concatenate([srgb_to_linear(faces[..., :3]), faces[..., 3:]], axis=-1)
     return list(faces)
-
-
 
 
 # --- G-buffer blocks --------------------------------------------------------------------------------

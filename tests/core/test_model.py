@@ -117,8 +117,24 @@ def test_step1_base_is_srgb_decoded():
     rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", (0.5, 0.5, 0.5, 0.25))},
                              cube=np.ones((6, 3)))
     assert expected == pytest.approx(0.214041, abs=1e-6)
-    assert rgb == pytest.approx([expected] * 3, abs=1e-12)
+    assert rgb == pytest.approx([expected] * 3, rel=2 ** -24)  # the decoded texel is stored float32
     assert alpha == pytest.approx(0.25)  # §7 step 11: base_a * M.a
+
+
+def test_step1_srgb_texels_are_decoded_before_filtering():
+    # spec Q5 (decided) and §2.14: each texel decoded to linear, then the bilinear blend. A 2x2
+    # black/white checker seen at its centre blends the four texels equally: linear
+    # (0 + 1 + 1 + 0) / 4 = 0.5, where filtering the encoded values first gives
+    # srgb_to_linear(0.5) = 0.214 (0.5 is 188/255 on screen, 0.214 is 128/255).
+    checker = np.array([[[0, 0, 0, 1], [1, 1, 1, 1]], [[1, 1, 1, 1], [0, 0, 0, 1]]], dtype=np.float64)
+    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", checker)}, cube=np.ones((6, 3)))
+    assert rgb == pytest.approx([0.5] * 3, abs=1e-7)  # float32 texel tables: 0.5 exactly, the blend rounds
+    assert alpha == 1.0
+    # a texel between: sRGB 0.5 decoded alone, filtered with itself, is exactly the decoded value
+    half = np.full((2, 2, 4), 0.5)
+    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", half)}, cube=np.ones((6, 3)))
+    assert rgb == pytest.approx([((0.5 + 0.055) / 1.055) ** 2.4] * 3, rel=1e-7)  # float32 storage of the texel
+    assert alpha == pytest.approx(0.5)  # alpha is never decoded
 
 
 def test_step1_no_base_texture_is_white():
@@ -808,7 +824,7 @@ def test_fast_sampler_equals_texture_sample():
     rng = np.random.default_rng(3)
     uv = rng.uniform(-2, 3, (5000, 2))
     for shape, clamp in (((8, 16, 4), False), ((8, 16, 4), True), ((1, 32, 4), False), ((3, 5, 4), False)):
-        t = texture("base", rng.uniform(-2, 2, shape), clamp=clamp)
+        t = texture("bump", rng.uniform(-2, 2, shape), clamp=clamp)  # raw: filtered as stored
         assert np.abs(Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
 
 

@@ -42,6 +42,11 @@ def material(*roles: str, **fields) -> SourceMaterial:
     return replace(base, **fields)
 
 
+def decoded(t: Texture) -> Texture:
+    """The texture as the shader's filter sees it: sRGB texels decoded to linear (spec Q5)."""
+    return replace(t, pixels=np.stack([sampler.linear_texels(t, f) for f in range(t.frames)]), colour_space="raw")
+
+
 def uvs(rng: np.random.Generator, n: int = 4000) -> np.ndarray:
     uv = rng.uniform(-2.0, 3.0, (n, 2))
     uv[:20] = rng.uniform(-1e12, 1e12, (20, 2))  # huge coordinates are reduced first
@@ -64,9 +69,10 @@ def test_shared_sampler_gives_each_texture_its_own_float32_values(h, w, clamp_s,
         assert got[role].dtype == alone.dtype == np.float32
         assert got[role].shape == (s.channels, uv.shape[0])
         assert np.array_equal(got[role], alone)  # bit for bit, not just close
-    # and both are texture.sample, to float32 precision (which does not reduce huge coordinates first)
+    # and both are texture.sample of the texels decoded first (sRGB base, spec Q5), to float32
+    # precision (texture.sample does not reduce huge coordinates first)
     base = tex("base", np.random.default_rng(h * w + clamp_s + 2 * clamp_t), h, w, clamp_s, clamp_t, -2.0, 3.0)
-    assert np.abs(got["base"][:, 20:].T - sample(base, uv[20:])).max() < 1e-5
+    assert np.abs(got["base"][:, 20:].T - sample(decoded(base), uv[20:])).max() < 1e-5 * np.abs(got["base"]).max()
 
 
 def test_shared_sampler_refuses_textures_on_different_lattices():
