@@ -184,6 +184,22 @@ def test_step2_missing_bump_is_the_flat_normal_127_127_255():
     assert r.normal[0] == pytest.approx(unit((d, d, 1.0)), abs=1e-7)
 
 
+@pytest.mark.parametrize("slot", [False, True])
+def test_step2_skin_path_without_bump_uses_the_flat_textures_tilt_and_alpha(slot):
+    # spec §1.1 ($bumpmap absent: TEXTURE_NORMALMAP_FLAT, R=127 G=127 B=255, alpha reads 1) and
+    # §7 step 2: n_ts = (d, d, 1), d = 2*127/255 - 1, mask = 1. With the vertex frame S = +X,
+    # T = cross(N, S) = +Y, N = +Z: N' = normalize(d, d, 1). V = +Z and one light along +Z:
+    # R = 2 N'(N'.V) - V, L.R = 2 Nz^2 - 1, N.L = Nz; with k = 1, F = 1, boost 1 the specular is
+    # (2 Nz^2 - 1) * Nz * mask (a $bumpmap slot whose file is missing binds the same texture).
+    d = 2.0 * 127.0 / 255.0 - 1.0
+    nz = 1.0 / math.sqrt(1.0 + 2.0 * d * d)
+    m = material(*(("bump",) if slot else ()), exponent=Exponent("constant", 1.0), fresnel_ranges=F1)
+    _, _, t, r = shade(m, gbuffer=frame_pixel(), lights=[sun_from(UP)])
+    assert r.normal[0] == pytest.approx([d * nz, d * nz, nz], abs=1e-15)
+    assert nz < 1.0 - 1e-5  # the tilt is there: 1 - Nz = 1.5e-5
+    assert t["specular"] == pytest.approx([(2.0 * nz * nz - 1.0) * nz] * 3, abs=1e-15)
+
+
 # --- §7 step 3 ------------------------------------------------------------------------------------
 
 
