@@ -67,12 +67,18 @@ class GBuffer:
 
 @dataclass(frozen=True, eq=False)
 class ModelResult:
+    """The shaded pixels. ``alpha`` is the framebuffer's: 1 for an opaque material, the shader's
+    alpha where the engine blends with it, 0 where the alpha test discards. ``additive``
+    ($additive): the pixel is rgb · alpha added to what is behind (nothing of it is hidden);
+    otherwise rgb · alpha + behind · (1 - alpha)."""
+
     rgb: np.ndarray  # (..., 3) linear float64, before LINEAR_LIGHT_SCALE, fog and the LDR clamp
     alpha: np.ndarray  # (...)
     terms: Mapping[str, np.ndarray] | None = None  # TERMS, each (..., 3); they sum to rgb
     normal: np.ndarray | None = None  # (..., 3) the shading normal N used (spec §7 step 3)
     coverage: np.ndarray | None = None  # (...) bool: pixels that were shaded
     warnings: tuple[str, ...] = ()
+    additive: bool = False
 
 
 

@@ -503,14 +503,25 @@ def rim_term(c: ShaderConstants, surf: Surface, cube: np.ndarray, specular: np.n
     return out
 
 
-def output_alpha(c: ShaderConstants, base_alpha: np.ndarray, n: int) -> np.ndarray:
-    """§7 step 11: alpha = base alpha · $alpha (the mask is base alpha: $alpha alone; with
-    self-illumination or $blendtintbybasealpha the base alpha is taken, $alpha alone)."""
+def shader_alpha(c: ShaderConstants, base_alpha: np.ndarray, n: int) -> np.ndarray:
+    """§7 step 11: alpha = M.a with self-illumination or $blendtintbybasealpha, else
+    lerp(base.a · M.a, M.a, bamask) (base alpha is opacity unless $basemapalphaphongmask)."""
     if c.selfillum is not None or c.blendtint:
         alpha = np.full(n, c.alpha)
     else:
         alpha = base_alpha * c.alpha + (c.alpha - base_alpha * c.alpha) * c.bamask
     return np.broadcast_to(alpha, (n,))
+
+
+def output_alpha(c: ShaderConstants, base_alpha: np.ndarray, n: int) -> np.ndarray:
+    """The pixel's alpha after the render state: the shader's alpha where the framebuffer blends
+    with it, else 1 (opaque); 0 where $alphatest discards (shader alpha < $alphatestreference, the
+    D3D9 GEQUAL alpha test on the shader's output). See model_constants._alpha_blends."""
+    a = shader_alpha(c, base_alpha, n)
+    alpha = a if c.alpha_blend else np.ones(n)
+    if c.alpha_test_reference is not None:
+        alpha = np.where(a >= c.alpha_test_reference, alpha, 0.0)
+    return alpha
 
 
 @dataclass(frozen=True, eq=False)
@@ -677,4 +688,5 @@ def evaluate(
         normal=normal.reshape(shape + (3,)),
         coverage=covered.reshape(shape),
         warnings=tuple(warnings),
+        additive=bound.c.additive,
     )

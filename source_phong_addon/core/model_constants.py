@@ -75,6 +75,9 @@ class ShaderConstants:
     blend_over: float
     color: np.ndarray
     alpha: float
+    alpha_blend: bool  # the framebuffer blends with the shader's alpha; else it writes alpha 1
+    additive: bool  # $additive: the colour is added to what is behind
+    alpha_test_reference: float | None  # $alphatest: pixels with alpha < this are discarded
     roles: frozenset[str]
     warnings: tuple[str, ...] = field(default=())
 
@@ -136,6 +139,35 @@ def _selfillum_constants(material: SourceMaterial, w: list[str]) -> SelfIllumCon
         min_max_exp=_finite3(s.fresnel_min_max_exp, (0.0, 1.0, 1.0), "$selfillumfresnelminmaxexp", w))
 
 
+VTF_ALPHA_FLAGS = 0x1000 | 0x2000  # ONEBITALPHA | EIGHTBITALPHA (SDK 2013 public/vtf/vtf.h)
+
+
+def texture_is_translucent(tex: Texture) -> bool:
+    """ITexture::IsTranslucent: the VTF has the ONEBITALPHA or EIGHTBITALPHA flag (the meaning of
+    "translucent" in spec §2.9). An image that is no VTF (a loose PNG/TGA, or one built in code)
+    has no such flags: it counts as translucent when a texel's alpha is below 1. A stand-in never."""
+    if tex.stand_in:
+        return False
+    if tex.source_file.lower().endswith(".vtf"):
+        return bool(tex.flags & VTF_ALPHA_FLAGS)
+    return bool((tex.pixels[..., 3] < 1.0).any())
+
+
+def _alpha_blends(material: SourceMaterial, base: Texture | None, alpha: float) -> bool:
+    """Whether the framebuffer blends with the shader's output alpha, as the engine's
+    SetNormalBlendingShadowState / SetAdditiveBlendingShadowState decide (BaseShader.cpp; not in
+    the spec): $alpha < 1 (IsAlphaModulating), or $vertexalpha (requested in the vertex format,
+    spec §1.1, though the skin shader never reads the vertex alpha), or a translucent base texture
+    that is opacity: $translucent or $alphatest set, no $selfillum (TextureIsTranslucent), and not
+    $alphatest (an alpha-tested texture is drawn opaque where it passes). Otherwise the pixel is
+    written opaque: alpha 1, whatever §7 step 11's alpha is."""
+    if alpha < 1.0 or getattr(material, "vertex_alpha", False):
+        return True
+    if base is None or material.selfillum is not None or material.alpha_test or not material.translucent:
+        return False
+    return texture_is_translucent(base)
+
+
 def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) -> ShaderConstants:
     """The constants the shader runs with; a combo needs both the material's slot and a texture."""
     w: list[str] = []
@@ -148,6 +180,7 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
     rim = material.rim
     env = _env_constants(material, w)
     selfillum = _selfillum_constants(material, w)
+    alpha = min(max(_finite(material.alpha, 1.0, "$alpha", w), 0.0), 1.0)
     if not material.phong:
         w.append(f"{material.path}: $phong does not run the skin path (spec §0); specular and rim are off")
     return ShaderConstants(
@@ -172,7 +205,11 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
         blendtint=bool(material.blend_tint_by_base_alpha),
         blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
         color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),
-        alpha=min(max(_finite(material.alpha, 1.0, "$alpha", w), 0.0), 1.0),
+        alpha=alpha,
+        alpha_blend=_alpha_blends(material, textures.get("base") if "base" in roles else None, alpha),
+        additive=bool(getattr(material, "additive", False)),
+        alpha_test_reference=(_finite(getattr(material, "alpha_test_reference", 0.5), 0.5, "$alphatestreference", w)
+                              if material.alpha_test else None),
         roles=frozenset(roles),
         warnings=tuple(w),
     )

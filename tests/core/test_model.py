@@ -4,6 +4,7 @@ spec §7 and more, plus hypothesis properties over the extreme ranges of issue 4
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 from types import MappingProxyType
@@ -114,11 +115,11 @@ def unit(v) -> np.ndarray:
 def test_step1_base_is_srgb_decoded():
     # §7 step 1: base = srgb_to_linear(tex_base.rgb); sRGB 0.5 -> ((0.5 + 0.055)/1.055)^2.4
     expected = ((0.5 + 0.055) / 1.055) ** 2.4
-    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", (0.5, 0.5, 0.5, 0.25))},
+    rgb, alpha, _, _ = shade(material("base", translucent=True), {"base": texture("base", (0.5, 0.5, 0.5, 0.25))},
                              cube=np.ones((6, 3)))
     assert expected == pytest.approx(0.214041, abs=1e-6)
     assert rgb == pytest.approx([expected] * 3, rel=2 ** -24)  # the decoded texel is stored float32
-    assert alpha == pytest.approx(0.25)  # §7 step 11: base_a * M.a
+    assert alpha == pytest.approx(0.25)  # §7 step 11: base_a * M.a ($translucent: blended with it)
 
 
 def test_step1_srgb_texels_are_decoded_before_filtering():
@@ -132,7 +133,8 @@ def test_step1_srgb_texels_are_decoded_before_filtering():
     assert alpha == 1.0
     # a texel between: sRGB 0.5 decoded alone, filtered with itself, is exactly the decoded value
     half = np.full((2, 2, 4), 0.5)
-    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", half)}, cube=np.ones((6, 3)))
+    rgb, alpha, _, _ = shade(material("base", translucent=True), {"base": texture("base", half)},
+                             cube=np.ones((6, 3)))
     assert rgb == pytest.approx([((0.5 + 0.055) / 1.055) ** 2.4] * 3, rel=1e-7)  # float32 storage of the texel
     assert alpha == pytest.approx(0.5)  # alpha is never decoded
 
@@ -623,6 +625,65 @@ def test_step11_alpha_rules():
     assert shade(material("base", alpha=0.8), base)[1] == pytest.approx(0.4)
     assert shade(material("base", alpha=0.8, basemap_alpha_phong_mask=True), base)[1] == pytest.approx(0.8)
     assert shade(material("base", alpha=0.8, selfillum=SelfIllum()), base)[1] == pytest.approx(0.8)
+
+
+def vtf_base(alpha: float, flags: int) -> Texture:
+    px = np.array([1.0, 1.0, 1.0, alpha], dtype=np.float32).reshape(1, 1, 1, 4)
+    return Texture("test/base", "base", "sRGB", px, source_file="materials/test/base.vtf", format="DXT5", flags=flags)
+
+
+@pytest.mark.parametrize(("fields", "base_alpha", "flags", "expected"), [
+    # opaque (no $translucent, $alphatest, $alpha < 1, $vertexalpha): DisableAlphaBlending, alpha 1
+    ({}, 0.25, 0x2000, 1.0),
+    # $translucent with a base VTF flagged EIGHTBITALPHA / ONEBITALPHA: blended with base.a * M.a
+    ({"translucent": True}, 0.25, 0x2000, 0.25),
+    ({"translucent": True}, 0.25, 0x1000, 0.25),
+    # $translucent but the VTF has no alpha flag: TextureIsTranslucent is false, opaque
+    ({"translucent": True}, 0.25, 0x0004, 1.0),
+    # $alpha 0.5 (IsAlphaModulating): blended with the shader's alpha 0.25 * 0.5, even when opaque
+    ({"alpha": 0.5}, 0.25, 0x0000, 0.125),
+    # $vertexalpha: blended with the shader's alpha (which never reads the vertex alpha, spec §1.1)
+    ({"vertex_alpha": True}, 0.25, 0x2000, 0.25),
+    # $selfillum: the base alpha is the glow mask, not opacity (TextureIsTranslucent false)
+    ({"translucent": True, "selfillum": SelfIllum()}, 0.25, 0x2000, 1.0),
+    # $alphatest, reference 0.5: 0.25 is discarded, 0.75 drawn opaque (not blended)
+    ({"alpha_test": True, "alpha_test_reference": 0.5}, 0.25, 0x2000, 0.0),
+    ({"alpha_test": True, "alpha_test_reference": 0.5}, 0.75, 0x2000, 1.0),
+    ({"alpha_test": True, "alpha_test_reference": 0.8}, 0.75, 0x2000, 0.0),
+    # $alphatest with $alpha 0.5: the test on 0.75 * 0.5 = 0.375 against 0.3 passes, then blended
+    ({"alpha_test": True, "alpha_test_reference": 0.3, "alpha": 0.5}, 0.75, 0x2000, 0.375),
+])
+def test_output_alpha_follows_the_engines_blend_state(fields, base_alpha, flags, expected):
+    # BaseShader.cpp SetNormalBlendingShadowState / TextureIsTranslucent (engine code, not in the
+    # spec), on §7 step 11's alpha = lerp(base.a * M.a, M.a, bamask) or M.a with self-illumination
+    known = {f.name for f in dataclasses.fields(SourceMaterial)}
+    m = material("base", **{k: v for k, v in fields.items() if k in known})
+    for k, v in fields.items():
+        if k not in known:  # fields the resolver adds (contract: read with getattr until then)
+            object.__setattr__(m, k, v)
+    _, alpha, _, r = shade(m, {"base": vtf_base(base_alpha, flags)})
+    assert alpha == pytest.approx(expected, abs=1e-7)
+    assert r.additive is False
+
+
+def test_additive_adds_the_colour_weighted_by_the_shaders_alpha_when_it_blends():
+    # SetAdditiveBlendingShadowState: ONE, ONE when nothing is translucent (alpha 1), SRC_ALPHA, ONE
+    # with $alpha < 1: the pixel adds rgb * alpha and hides nothing behind it
+    m = material("base")
+    object.__setattr__(m, "additive", True)
+    _, alpha, _, r = shade(m, {"base": vtf_base(0.25, 0x2000)}, cube=np.ones((6, 3)))
+    assert r.additive is True and alpha == 1.0
+    m2 = replace(m, alpha=0.5)
+    object.__setattr__(m2, "additive", True)
+    _, alpha, _, r = shade(m2, {"base": vtf_base(0.25, 0x2000)}, cube=np.ones((6, 3)))
+    assert r.additive is True and alpha == pytest.approx(0.125)
+
+
+def test_loose_images_are_translucent_by_their_alpha():
+    # a PNG/TGA has no VTF flags: an alpha below 1 anywhere counts as the ALPHA flag
+    m = material("base", translucent=True)
+    assert shade(m, {"base": texture("base", (1, 1, 1, 0.5))})[1] == pytest.approx(0.5)
+    assert shade(m, {"base": texture("base", (1, 1, 1, 1.0))})[1] == 1.0
 
 
 def test_step12_display_encoding():
