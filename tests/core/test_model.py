@@ -556,6 +556,20 @@ def test_step9_selfillumfresnel():
     assert rgb == pytest.approx([0.875] * 3, abs=1e-12)
 
 
+def test_step9_selfillumfresnel_uses_the_vertex_normal_not_the_bumped_one():
+    # spec §2.9: Nv = normalize(vertex normal). Vertex normal +Z, eye on +Z: Nv·V = 1 -> s = 1
+    # (min 0, max 1, exp 2: bias 0, scale 1). A bump texel tilting N by 45° would give
+    # (N·V)^2 = 0.5. Black cube, no lights: Dc = lerp(0, tint * albedo * max, base.a * s) with
+    # albedo = base * $color = 0.5 -> 0.5 (0.25 with the bumped normal).
+    r2 = math.sqrt(0.5)
+    bump = texture("bump", ((r2 + 1) / 2, 0.5, (r2 + 1) / 2, 1.0))
+    m = material("bump", color=(0.5, 0.5, 0.5), selfillum=SelfIllum(fresnel=True, fresnel_min_max_exp=(0.0, 1.0, 2.0)))
+    rgb, _, t, r = shade(m, {"bump": bump}, gbuffer=frame_pixel())
+    assert r.normal[0] == pytest.approx([r2, 0.0, r2], abs=1e-6)  # the bump is applied to N
+    assert rgb == pytest.approx([0.5] * 3, abs=1e-12)
+    assert t["selfillum"] == pytest.approx([0.5] * 3, abs=1e-12)
+
+
 def test_step9_selfillum_clamps_the_diffuse_at_zero():
     # spec §2.9: Dc = max(0, Dc) after self-illumination (only then)
     cube = np.full((6, 3), -1.0)
