@@ -160,7 +160,11 @@ def _alpha_blends(material: SourceMaterial, base: Texture | None, alpha: float) 
     spec §1.1, though the skin shader never reads the vertex alpha), or a translucent base texture
     that is opacity: $translucent or $alphatest set, no $selfillum (TextureIsTranslucent), and not
     $alphatest (an alpha-tested texture is drawn opaque where it passes). Otherwise the pixel is
-    written opaque: alpha 1, whatever §7 step 11's alpha is."""
+    written opaque: alpha 1, whatever §7 step 11's alpha is. DrawSkin_DX9_Internal sets this
+    blend state only when $basetexture is a texture (the error texture when its file is missing):
+    without one the skin path is drawn opaque whatever $alpha says."""
+    if not material.has("base"):
+        return False
     if alpha < 1.0 or getattr(material, "vertex_alpha", False):
         return True
     if base is None or material.selfillum is not None or material.alpha_test or not material.translucent:

@@ -693,6 +693,12 @@ def test_additive_adds_the_colour_weighted_by_the_shaders_alpha_when_it_blends()
     assert r.additive is True and alpha == pytest.approx(0.125)
 
 
+def test_without_a_base_texture_the_skin_path_is_opaque_whatever_alpha_says():
+    # DrawSkin_DX9_Internal calls SetDefaultBlendingShadowState only when $basetexture is a texture
+    assert shade(material(alpha=0.5))[1] == 1.0
+    assert shade(material("base", alpha=0.5))[1] == pytest.approx(0.5)  # the slot without its file
+
+
 def test_loose_images_are_translucent_by_their_alpha():
     # a PNG/TGA has no VTF flags: an alpha below 1 anywhere counts as the ALPHA flag
     m = material("base", translucent=True)
