@@ -43,12 +43,13 @@ Where the engine is undefined or would produce NaN/Inf, the model makes a docume
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 
 from .ambient_cube import AmbientCube, as_cube_array, sample_components
+from .detail import detail_combine, detail_post_lighting, detail_uv
 from .gbuffer import GBuffer, ModelResult, covered_pixels, flatten
 from .lights import Light, light_vectors
 from .model_constants import (
@@ -70,12 +71,14 @@ from .sampler import (
     envmap_from_textures,
     finite_texture,
     gather_rows,
+    linear_to_srgb,
     prepare_cube,
     sample_cube,
     sample_cube_texels,
     scatter_rows,
     shared_samplers,
     srgb_to_linear,
+    to_display,
 )
 from .texture import Texture
 from .vectors import ZERO_LENGTH, Vec, accumulate, dot, normalize, saturate, select
@@ -96,17 +99,6 @@ CHUNK = 16384  # pixels per block: keeps the temporaries in cache
 
 
 # --- colour and scalar formulas ---------------------------------------------------------------------
-
-
-def linear_to_srgb(c: np.ndarray) -> np.ndarray:
-    """spec §2.12: the framebuffer write's sRGB encode (for display; the model returns linear)."""
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0.0031308) ** (1.0 / 2.4) - 0.055)
-
-
-def to_display(rgb: np.ndarray, linear_light_scale: float = 1.0) -> np.ndarray:
-    """spec §7 step 12 without fog: sRGB of the LDR-clamped colour."""
-    return linear_to_srgb(np.clip(np.asarray(rgb) * linear_light_scale, 0.0, 1.0))
 
 
 def fresnel_ranges(n_dot_v: np.ndarray, ranges: Sequence[float]) -> np.ndarray:
@@ -199,6 +191,7 @@ class Texels:
     bump: np.ndarray  # (4, n)
     exponent: np.ndarray  # (4, n)
     selfillummask: np.ndarray | None  # (3, n)
+    detail: np.ndarray | None = None  # (4, n) at the detail UV (sRGB-decoded unless mode 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,10 +230,13 @@ def read_texels(uv_samplers: Sequence[Sampler], uv: np.ndarray, scratch: Scratch
 # --- spec §7, one function per step -----------------------------------------------------------------
 
 
-def base_colour(texels: Texels) -> tuple[np.ndarray, np.ndarray]:
+def base_colour(c: ShaderConstants, texels: Texels) -> tuple[np.ndarray, np.ndarray]:
     """§7 step 1: base = srgb_to_linear(base.rgb) (spec §2.14; the sampler decodes each texel
-    before filtering, spec Q5), alpha linear; white without a base texture. float64 from here on."""
+    before filtering, spec Q5), alpha linear; white without a base texture; then the detail
+    combine (spec §2.9 note). float64 from here on."""
     base4 = np.asarray(texels.base, dtype=np.float64)
+    if c.detail is not None and texels.detail is not None:
+        base4 = detail_combine(c.detail, base4, texels.detail)
     return base4[:3], base4[3]
 
 
@@ -540,7 +536,7 @@ class Bound:
 def surface(b: Bound, px: Pixels, texels: Texels) -> Surface:
     """spec §7 steps 1-5 of one block."""
     c = b.c
-    base, base_alpha = base_colour(texels)  # step 1
+    base, base_alpha = base_colour(c, texels)  # step 1 (+ detail)
     normal_ts, mask = tangent_normal_and_mask(c, texels, base, base_alpha, px.normal is not None)  # step 2
     normal, bad = shading_normal(px, normal_ts)  # step 3
     view, normal = view_vector(px, b.eye, normal, bad)  # step 4
@@ -564,6 +560,9 @@ def shade_block(b: Bound, px: Pixels, want_terms: bool, scratch: Scratch) -> Blo
     """spec §7 on one block of pixels."""
     c = b.c
     texels = read_texels(b.uv_samplers, px.uv, scratch)
+    if c.detail is not None:
+        uv_d = detail_uv(px.uv, c.detail.scale)
+        texels = replace(texels, detail=b.samplers["detail"](uv_d[:, 0], uv_d[:, 1], scratch=scratch))
     surf = surface(b, px, texels)
     lightwarp = b.samplers.get("lightwarp")
     phongwarp = b.samplers.get("phongwarp") if c.skin else None
@@ -577,6 +576,8 @@ def shade_block(b: Bound, px: Pixels, want_terms: bool, scratch: Scratch) -> Blo
     diffuse = lit.diffuse
     diffuse *= albedo_rgb
     lit_diffuse = diffuse if c.selfillum is None else selfillum(c, surf, px, texels, diffuse, albedo_rgb)
+    if c.detail is not None and texels.detail is not None:
+        lit_diffuse = detail_post_lighting(c.detail, lit_diffuse, texels.detail)
     specular = lit.specular  # step 10
     if lit.rim is not None and specular is not None:
         specular = rim_term(c, surf, b.cube, specular, lit.rim)
@@ -614,7 +615,9 @@ def _bind(material: SourceMaterial, textures: Mapping[str, Texture], camera_posi
     c = shader_constants(material, tex)
     warnings.extend(c.warnings)
     # Tables on first use: textures read through a shared sampler need none of their own.
-    samplers = {role: Sampler(t, channels=4 if role in ("base", "bump", "exponent") else 3, tables=False)
+    if c.detail is not None:  # spec §2.14: detail raw for mod2x (mode 0), sRGB otherwise
+        tex["detail"] = replace(tex["detail"], colour_space="raw" if c.detail.blend_mode == 0 else "sRGB")
+    samplers = {role: Sampler(t, channels=4 if role in ("base", "bump", "exponent", "detail") else 3, tables=False)
                 for role, t in tex.items() if role in c.roles and role != "envmap"}
     uv_samplers = shared_samplers({role: samplers[role] for role in samplers if role in uv_lookups(c)})
     env_cube = envmap

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .detail import DETAIL_MODES, DetailConstants
 from .params import SourceMaterial
 from .sampler import FLT_MAX
 from .texture import Texture
@@ -71,6 +72,7 @@ class ShaderConstants:
     rim_ctl: float
     env: EnvConstants | None
     selfillum: SelfIllumConstants | None
+    detail: DetailConstants | None
     blendtint: bool
     blend_over: float
     color: np.ndarray
@@ -92,8 +94,11 @@ def _bound_roles(material: SourceMaterial, textures: Mapping[str, Texture], w: l
             w.append(f"{material.path}: no texture given for ${role}; that combo is left out")
         elif role != "envmap":
             w.append(f"{material.path}: no texture given for '{role}'; using the engine's stand-in")
-    if "detail" in roles:
-        w.append(f"{material.path}: detail textures are not modelled (spec §2.9 note); ignored")
+    detail = getattr(material, "detail", None)
+    if "detail" in roles and (detail is None or int(detail.blend_mode) not in DETAIL_MODES):
+        mode = None if detail is None else int(detail.blend_mode)
+        w.append(f"{material.path}: $detailblendmode {mode} is not one of the skin shader's DETAIL_BLEND_MODE"
+                 " 0..6; the detail texture is ignored")
         roles.discard("detail")
     return roles
 
@@ -172,6 +177,16 @@ def _alpha_blends(material: SourceMaterial, base: Texture | None, alpha: float) 
     return texture_is_translucent(base)
 
 
+def _detail_constants(material: SourceMaterial, roles: set[str], w: list[str]) -> DetailConstants | None:
+    """The skin shader's detail: no $detailtint (SDK 2013 skin_dx9_helper.cpp sets it only under
+    ``#if 0``), the texture sRGB-read unless mode 0 (spec §2.14)."""
+    d = getattr(material, "detail", None)
+    if d is None or "detail" not in roles:
+        return None
+    return DetailConstants(scale=_finite(d.scale, 4.0, "$detailscale", w), blend_mode=int(d.blend_mode),
+                           blend_factor=_finite(d.blend_factor, 1.0, "$detailblendfactor", w))
+
+
 def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) -> ShaderConstants:
     """The constants the shader runs with; a combo needs both the material's slot and a texture."""
     w: list[str] = []
@@ -206,6 +221,7 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
         rim_ctl=0.0 if fast else _finite(rim.mask, 0.0, "$rimmask", w),  # spec §1.2: fastpath rim mask 0
         env=env,
         selfillum=selfillum,
+        detail=_detail_constants(material, roles, w),
         blendtint=bool(material.blend_tint_by_base_alpha),
         blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
         color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),

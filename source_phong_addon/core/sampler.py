@@ -44,6 +44,17 @@ def srgb_to_linear_in_place(c: np.ndarray) -> np.ndarray:
 
 
 
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    """spec §2.12: the framebuffer write's sRGB encode (for display; the model returns linear)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.maximum(c, 0.0031308) ** (1.0 / 2.4) - 0.055)
+
+
+def to_display(rgb: np.ndarray, linear_light_scale: float = 1.0) -> np.ndarray:
+    """spec §7 step 12 without fog: sRGB of the LDR-clamped colour."""
+    return linear_to_srgb(np.clip(np.asarray(rgb) * linear_light_scale, 0.0, 1.0))
+
+
 def linear_texels(tex: Texture, frame: int = 0) -> np.ndarray:
     """One frame's texels (H, W, 4) float32 as the shader's filter sees them: an sRGB texture is
     decoded per texel, before filtering (spec §2.14, Q5 decided: D3D10-class hardware decodes
