@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 DETAIL_MODES = range(7)  # skin_ps20b.fxc: STATIC "DETAIL_BLEND_MODE" "0..6"
+UNLIT_DETAIL_MODES = range(10)  # vertexlit_and_unlit_generic_ps2x.fxc: "DETAIL_BLEND_MODE" "0..9"
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,9 @@ def detail_uv(uv: np.ndarray, scale: float) -> np.ndarray:
 def detail_combine(d: DetailConstants, base4: np.ndarray, detail: np.ndarray) -> np.ndarray:
     """TextureCombine (SDK 2013 common_ps_fxc.h) on the linear base RGBA, blend factor f:
     0 mod2x rgb * lerp(1, 2 detail.rgb, f); 1 rgb + f detail.rgb; 2 lerp(rgb, detail.rgb,
-    f detail.a); 3 lerp(rgba, detail.rgba, f); 4 lerp(rgb, detail.rgb, f (1 - a)), a = detail.a.
+    f detail.a); 3 lerp(rgba, detail.rgba, f); 4 lerp(rgb, detail.rgb, f (1 - a)), a = detail.a;
+    7 mod2x of lerp(detail.r, detail.a, base.a); 8 lerp(rgba, rgba * detail, f); 9 a = lerp(a,
+    a detail.a, f) (7-9: UnlitGeneric / VertexLitGeneric only, the skin shader stops at 6).
     Modes 5 and 6 act after lighting (:func:`detail_post_lighting`). A new array."""
     f, mode = d.blend_factor, d.blend_mode
     out = base4.copy()
@@ -49,6 +52,13 @@ def detail_combine(d: DetailConstants, base4: np.ndarray, detail: np.ndarray) ->
     elif mode == 4:
         out[:3] = rgb + (drgb - rgb) * (f * (1.0 - base4[3]))
         out[3] = detail[3]
+    elif mode == 7:  # mod2x of one of two patterns: detail.r or detail.a, chosen by base.a
+        pattern = detail[0] + (detail[3] - detail[0]) * base4[3]
+        out[:3] = rgb * (1.0 + (2.0 * pattern - 1.0) * f)
+    elif mode == 8:
+        out = base4 + (base4 * detail - base4) * f
+    elif mode == 9:
+        out[3] = base4[3] + (base4[3] * detail[3] - base4[3]) * f
     return out
 
 

@@ -512,7 +512,7 @@ def shader_alpha(c: ShaderConstants, base_alpha: np.ndarray, n: int) -> np.ndarr
 def output_alpha(c: ShaderConstants, base_alpha: np.ndarray, n: int) -> np.ndarray:
     """The pixel's alpha after the render state: the shader's alpha where the framebuffer blends
     with it, else 1 (opaque); 0 where $alphatest discards (shader alpha < $alphatestreference, the
-    D3D9 GEQUAL alpha test on the shader's output). See model_constants._alpha_blends."""
+    D3D9 GEQUAL alpha test on the shader's output). See model_constants.alpha_blends."""
     a = shader_alpha(c, base_alpha, n)
     alpha = a if c.alpha_blend else np.ones(n)
     if c.alpha_test_reference is not None:
@@ -665,6 +665,10 @@ def evaluate(
     with 6 frames is used as the cube, else the envmap term is 0 (with a warning).
     Returns linear RGB before LINEAR_LIGHT_SCALE, fog and the LDR clamp (spec §7 step 12).
     """
+    if material.shader == "unlitgeneric":  # its own shader (core/unlit.py), never the lit skin path
+        from .unlit import evaluate as evaluate_unlit
+
+        return evaluate_unlit(material, textures, gbuffer, camera_position, envmap=envmap, terms=terms)
     warnings: list[str] = []
     bound = _bind(material, textures, camera_position, lights, ambient_cube, envmap, warnings)
     shape = gbuffer.shape

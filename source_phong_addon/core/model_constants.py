@@ -158,7 +158,7 @@ def texture_is_translucent(tex: Texture) -> bool:
     return bool((tex.pixels[..., 3] < 1.0).any())
 
 
-def _alpha_blends(material: SourceMaterial, base: Texture | None, alpha: float) -> bool:
+def alpha_blends(material: SourceMaterial, base: Texture | None, alpha: float) -> bool:
     """Whether the framebuffer blends with the shader's output alpha, as the engine's
     SetNormalBlendingShadowState / SetAdditiveBlendingShadowState decide (BaseShader.cpp; not in
     the spec): $alpha < 1 (IsAlphaModulating), or $vertexalpha (requested in the vertex format,
@@ -226,7 +226,7 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
         blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
         color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),
         alpha=alpha,
-        alpha_blend=_alpha_blends(material, textures.get("base") if "base" in roles else None, alpha),
+        alpha_blend=alpha_blends(material, textures.get("base") if "base" in roles else None, alpha),
         additive=bool(getattr(material, "additive", False)),
         alpha_test_reference=(_finite(getattr(material, "alpha_test_reference", 0.5), 0.5, "$alphatestreference", w)
                               if material.alpha_test else None),
