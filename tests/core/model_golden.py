@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -184,15 +184,43 @@ def synthetic_cases() -> Iterator[Case]:
                                                                             "selfillummask")), {})
 
 
+def _jsonable(value: object) -> object:
+    return json.loads(json.dumps(asdict(value) if hasattr(value, "__dataclass_fields__") else value, default=str))
+
+
 def _fingerprint(material: SourceMaterial, textures: dict[str, Texture]) -> str:
     """The resolved fields and texture texels a sample case was built from: when these change,
     the resolver or the texture loader changed, not the model (the test says so)."""
     skip = {"params", "warnings", "unsupported", "proxies", "textures"}
-    known = {f.name: getattr(material, f.name) for f in fields(material) if f.name not in skip}
+    known = {f.name: _jsonable(getattr(material, f.name)) for f in fields(material) if f.name not in skip}
     tex = {role: hashlib.sha256(np.ascontiguousarray(t.pixels).tobytes()).hexdigest()[:16]
            for role, t in sorted(textures.items())}
-    return json.dumps({"material": {k: asdict(v) if hasattr(v, "__dataclass_fields__") else v
-                                    for k, v in known.items()}, "textures": tex}, sort_keys=True, default=str)
+    return json.dumps({"material": known, "textures": tex}, sort_keys=True)
+
+
+def inputs_changed(stored: str, case: Case) -> str | None:
+    """Why a sample case's inputs differ from those its golden was made from, else None. A
+    SourceMaterial field added since (another part of the project) counts only when it is not at
+    its default."""
+    if stored == case.inputs:
+        return None
+    if not stored or not case.inputs:
+        return "the case's kind changed"
+    old, new = json.loads(stored), json.loads(case.inputs)
+    if old["textures"] != new["textures"]:
+        return f"texture texels changed: {old['textures']} -> {new['textures']}"
+    defaults = {f.name: f for f in fields(SourceMaterial)}
+    for name, value in new["material"].items():
+        if name in old["material"]:
+            if old["material"][name] != value:
+                return f"field {name}: {old['material'][name]!r} -> {value!r}"
+            continue
+        f = defaults[name]
+        default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
+        if _jsonable(default) != value:
+            return f"new field {name} = {value!r} (not its default)"
+    missing = set(old["material"]) - set(new["material"])
+    return f"fields removed: {sorted(missing)}" if missing else None
 
 
 def sample_cases() -> Iterator[Case]:

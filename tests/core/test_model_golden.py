@@ -37,10 +37,10 @@ def test_model_is_bit_identical_to_its_golden(case, kind):
     k = mg.key(case.name)
     if k not in golden:
         pytest.fail(f"no golden for {case.name!r}: regenerate with {mg.UPDATE_ENV}=1")
-    stored_inputs = inputs[k].partition("\n")[2]
-    assert stored_inputs == case.inputs, (
-        f"{case.name}: the resolved material or its textures changed (resolver / texture loader, not the "
-        f"model); check the change, then regenerate with {mg.UPDATE_ENV}=1")
+    changed = mg.inputs_changed(inputs[k].partition("\n")[2], case)
+    assert changed is None, (
+        f"{case.name}: {changed}: the resolved material or its textures changed (resolver / texture loader, "
+        f"not the model); check the change, then regenerate with {mg.UPDATE_ENV}=1")
     got = mg.run(case, kind)
     want = golden[k]
     assert sorted(got) == sorted(want)
@@ -49,3 +49,20 @@ def test_model_is_bit_identical_to_its_golden(case, kind):
         if not np.array_equal(got[name], value):
             diff = np.abs(got[name].astype(np.float64) - value).max()
             pytest.fail(f"{case.name} on the {kind} G-buffer: {name} differs (max |diff| {diff:.3g})")
+
+
+def test_inputs_check_tolerates_a_new_field_at_its_default_only():
+    # a SourceMaterial field added after the goldens were made (e.g. by the resolver) does not
+    # invalidate them while it is at its default; a changed field or texel does
+    import json
+    from dataclasses import replace
+
+    case = next(c for c in CASES if c.inputs)
+    data = json.loads(case.inputs)
+    assert mg.inputs_changed(case.inputs, case) is None
+    without_alpha = dict(data, material={k: v for k, v in data["material"].items() if k != "alpha"})
+    assert mg.inputs_changed(json.dumps(without_alpha), case) is None  # alpha = 1.0 is the default
+    changed = replace(case, inputs=mg._fingerprint(replace(case.material, boost=123.0), case.textures))
+    assert "boost" in mg.inputs_changed(case.inputs, changed)
+    not_default = replace(case, inputs=mg._fingerprint(replace(case.material, alpha=0.5), case.textures))
+    assert "alpha" in mg.inputs_changed(json.dumps(without_alpha), not_default)
