@@ -86,7 +86,7 @@ from .vectors import ZERO_LENGTH, Vec, accumulate, dot, normalize, saturate, sel
 __all__ = [
     "FLT_MAX", "MAX_LIGHTS", "TERMS", "ZERO_LENGTH", "GBuffer", "ModelResult", "ShaderConstants", "constant_exponent",
     "cube_face_coordinates", "evaluate", "exponent_from_texel", "fresnel4", "fresnel_ranges", "linear_to_srgb",
-    "phong_pow", "sample_cube", "shader_constants", "srgb_to_linear", "to_display",
+    "phong_pow", "sample_cube", "shader_constants", "srgb_to_linear", "to_display", "needs_exponent_texture",
 ]
 
 MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4
