@@ -222,7 +222,8 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
         env=env,
         selfillum=selfillum,
         detail=_detail_constants(material, roles, w),
-        blendtint=bool(material.blend_tint_by_base_alpha),
+        # skin_dx9_helper.cpp: "can't do both BLENDTINTBYBASEALPHA and SELFILLUM, so let selfillum win"
+        blendtint=bool(material.blend_tint_by_base_alpha) and selfillum is None,
         blend_over=_finite(material.blend_tint_color_over_base, 0.0, "$blendtintcoloroverbase", w),
         color=_finite3(material.color, (1.0, 1.0, 1.0), "$color", w),
         alpha=alpha,

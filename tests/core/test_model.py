@@ -531,6 +531,16 @@ def test_step9_blendtintbybasealpha():
     assert alpha == 1.0  # §7 step 11: M.a with blendtint
 
 
+def test_step9_selfillum_wins_over_blendtintbybasealpha():
+    # skin_dx9_helper.cpp: bBlendTintByBaseAlpha = $blendtintbybasealpha && !$selfillum. Base
+    # white a = 0.5, $color 0.5, cube 0.1: albedo = base * M = 0.5 (not the blend-tint lerp 0.75),
+    # Dc = lerp(0.05, 1 * 0.5, 0.5) = 0.275
+    m = material("base", color=(0.5, 0.5, 0.5), blend_tint_by_base_alpha=True, blend_tint_color_over_base=1.0,
+                 selfillum=SelfIllum())
+    rgb, _, _, _ = shade(m, {"base": texture("base", (1, 1, 1, 0.5))}, cube=np.full((6, 3), 0.1))
+    assert rgb == pytest.approx([0.275] * 3, abs=1e-12)
+
+
 def test_step9_selfillum_by_base_alpha():
     # spec §2.9: Dc = lerp(Dc, tint*albedo, base.a); ambient 0.1, base white a = 0.5, tint 2 -> 0.1 + 1.9*0.5
     m = material("base", selfillum=SelfIllum(tint=(2.0, 2.0, 2.0)))
