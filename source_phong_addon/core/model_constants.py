@@ -144,6 +144,16 @@ def _selfillum_constants(material: SourceMaterial, w: list[str]) -> SelfIllumCon
         min_max_exp=_finite3(s.fresnel_min_max_exp, (0.0, 1.0, 1.0), "$selfillumfresnelminmaxexp", w))
 
 
+DEFAULT_ALPHA_REF = 0.7  # CShaderShadowDX8::SetDefaultState: AlphaFunc(SHADER_ALPHAFUNC_GEQUAL, 0.7f)
+
+
+def alpha_test_reference(material: SourceMaterial, w: list[str]) -> float:
+    """The alpha test's reference: $alphatestreference when > 0 (DrawSkin_DX9_Internal and the
+    generic helper call AlphaFunc(GEQUAL, ref) only then), else the default shadow state's 0.7."""
+    ref = _finite(getattr(material, "alpha_test_reference", 0.0), 0.0, "$alphatestreference", w)
+    return ref if ref > 0.0 else DEFAULT_ALPHA_REF
+
+
 VTF_ALPHA_FLAGS = 0x1000 | 0x2000  # ONEBITALPHA | EIGHTBITALPHA (SDK 2013 public/vtf/vtf.h)
 
 
@@ -229,8 +239,7 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
         alpha=alpha,
         alpha_blend=alpha_blends(material, textures.get("base") if "base" in roles else None, alpha),
         additive=bool(getattr(material, "additive", False)),
-        alpha_test_reference=(_finite(getattr(material, "alpha_test_reference", 0.5), 0.5, "$alphatestreference", w)
-                              if material.alpha_test else None),
+        alpha_test_reference=alpha_test_reference(material, w) if material.alpha_test else None,
         roles=frozenset(roles),
         warnings=tuple(w),
     )

@@ -28,7 +28,7 @@ import numpy as np
 
 from .detail import UNLIT_DETAIL_MODES, DetailConstants, detail_combine, detail_post_lighting, detail_uv
 from .gbuffer import GBuffer, ModelResult, covered_pixels, flatten
-from .model_constants import _finite, _finite3, alpha_blends
+from .model_constants import _finite, _finite3, alpha_blends, alpha_test_reference
 from .params import SourceMaterial
 from .sampler import EnvCube, Sampler, envmap_from_textures, finite_texture, prepare_cube, sample_cube_texels
 from .texture import Texture
@@ -115,7 +115,7 @@ def _alpha(material: SourceMaterial, tex: Mapping[str, Texture], base_alpha: np.
         else ma * base_alpha
     alpha = shader if alpha_blends(material, tex.get("base"), ma) else np.ones(base_alpha.shape)
     if material.alpha_test:
-        ref = _finite(getattr(material, "alpha_test_reference", 0.5), 0.5, "$alphatestreference", w)
+        ref = alpha_test_reference(material, w)
         alpha = np.where(shader >= ref, alpha, 0.0)
     return alpha
 

@@ -690,6 +690,20 @@ def test_output_alpha_follows_the_engines_blend_state(fields, base_alpha, flags,
     assert r.additive is False
 
 
+@pytest.mark.parametrize(("reference", "base_alpha", "expected"), [
+    (None, 0.65, 0.0), (None, 0.75, 1.0),  # no $alphatestreference: the default state's 0.7
+    (0.0, 0.65, 0.0), (0.0, 0.75, 1.0),  # 0 is not > 0: the default 0.7 again
+    (0.6, 0.65, 1.0),
+])
+def test_alpha_test_reference_defaults_to_the_engines_0_7(reference, base_alpha, expected):
+    # DrawSkin_DX9_Internal: AlphaFunc(GEQUAL, $alphatestreference) only when it is > 0; otherwise
+    # CShaderShadowDX8::SetDefaultState's AlphaFunc(GEQUAL, 0.7)
+    m = material("base", alpha_test=True)
+    if reference is not None:
+        object.__setattr__(m, "alpha_test_reference", reference)
+    assert shade(m, {"base": vtf_base(base_alpha, 0x2000)})[1] == expected
+
+
 def test_additive_adds_the_colour_weighted_by_the_shaders_alpha_when_it_blends():
     # SetAdditiveBlendingShadowState: ONE, ONE when nothing is translucent (alpha 1), SRC_ALPHA, ONE
     # with $alpha < 1: the pixel adds rgb * alpha and hides nothing behind it

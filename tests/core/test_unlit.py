@@ -57,7 +57,7 @@ def test_alpha_is_colour_alpha_times_base_alpha_when_blended():
     # alpha = $alpha * base.a; blended by $translucent with a translucent base (or $alpha < 1)
     m = unlit("base", alpha=0.8, translucent=True)
     assert shade(m, {"base": tex("base", (1, 1, 1, 0.5))})[1] == pytest.approx(0.4)
-    m = unlit("base", alpha_test=True)  # alpha test 0.5 (default reference) on 0.25: discarded
+    m = unlit("base", alpha_test=True)  # alpha test against the default reference 0.7: 0.25 is discarded
     assert shade(m, {"base": tex("base", (1, 1, 1, 0.25))})[1] == 0.0
 
 
