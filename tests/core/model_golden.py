@@ -19,7 +19,7 @@ import json
 from collections.abc import Callable, Iterator
 from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
-from types import MappingProxyType
+from types import MappingProxyType, SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -102,12 +102,23 @@ def _textures(seed: int) -> dict[str, Texture]:
 
     return {"base": tex("base", 16, 16), "bump": tex("bump", 16, 16), "exponent": tex("exponent", 8, 16),
             "lightwarp": tex("lightwarp", 1, 32, clamp=True), "phongwarp": tex("phongwarp", 8, 32),
-            "selfillummask": tex("selfillummask", 16, 16)}
+            "selfillummask": tex("selfillummask", 16, 16),
+            "detail": tex("detail", 8, 8)}  # drawn last: the others keep their texels
 
 
 def _cube(seed: int, side: int = 8) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     return [rng.uniform(0.0, 1.0, (side, side, 3)) for _ in range(6)]
+
+
+def _with_detail(material: SourceMaterial, mode: int) -> SourceMaterial:
+    """$detail (scale 3, blend factor 0.6) as the resolver's Detail, set as an attribute until
+    SourceMaterial has the field."""
+    detail = SimpleNamespace(scale=3.0, blend_mode=mode, blend_factor=0.6, tint=(1.0, 0.8, 0.6))
+    if "detail" in SourceMaterial.__dataclass_fields__:
+        return replace(material, detail=detail)
+    object.__setattr__(material, "detail", detail)
+    return material
 
 
 def synthetic_cases() -> Iterator[Case]:
@@ -179,6 +190,13 @@ def synthetic_cases() -> Iterator[Case]:
                replace(textured, textures=_slots("base", "bump", "exponent")),
                {"base": Texture("golden/base", "base", "raw", hdr), "bump": Texture("golden/bump", "bump", "raw", bump),
                 "exponent": t["exponent"]})
+    for mode in (0, 2, 4, 5, 6):
+        yield Case(f"detail mode {mode}", _with_detail(replace(textured, textures=_slots("base", "bump", "exponent",
+                                                                                      "detail")), mode), t)
+    unlit = SourceMaterial(path="golden.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                           color=(0.9, 0.7, 0.5), envmap=EnvMap(tint=(0.5, 0.6, 0.7)),
+                           textures=_slots("base", "detail", "envmap"))
+    yield Case("unlitgeneric, detail mode 1, envmap", _with_detail(unlit, 1), t, envmap=cube)
     yield Case("stand-ins: slots without textures", replace(full, selfillum=SelfIllum(),
                                                             textures=_slots("base", "bump", "exponent",
                                                                             "selfillummask")), {})
