@@ -57,7 +57,9 @@ def sample(texture: Texture, uv: np.ndarray, frame: int = 0) -> np.ndarray:
     (or clamp per the VTF flags), as Blender's Image Texture node with Linear interpolation.
 
     UV follows Blender (v = 0 at the bottom); the stored image has row 0 at the top.
-    Returns float64 (…, 4).
+    Returns float64 (…, 4). Filters the values as stored: the shader's sampler decodes an sRGB
+    texture per texel first (spec Q5; core.sampler.linear_texels), so sample a decoded copy to
+    get what the model reads.
     """
     img = texture.pixels[frame % texture.frames].astype(np.float64)
     h, w = img.shape[:2]
