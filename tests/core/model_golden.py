@@ -5,7 +5,8 @@ textures, a small G-buffer (random pixels with a random tangent frame, or the an
 the camera, 0..4 lights, the ambient cube and an envmap cube. The outputs (rgb, alpha, the
 shading normal, every term; covered pixels only) are stored float64 in one compressed npz per
 G-buffer kind under tests/core/golden/model/, and compared with np.array_equal: a refactor of
-the model must not change one bit.
+the model must not change one bit (where numpy's version or SIMD dispatch differs from the
+goldens', see PORTABLE_RTOL).
 
 Regenerate (then explain the change in the commit message: which rule changed, which spec
 section):
@@ -276,6 +277,35 @@ def run(case: Case, kind: str, evaluate: Callable[..., ModelResult] | None = Non
     return out
 
 
+# Off the machine the goldens were made on, numpy may run pow/exp/log through other SIMD code
+# (e.g. AVX-512 SVML instead of libm): each within 4 ulp, which pow(x, k) turns into k * 4 ulp
+# relative; the cases' largest exponent is 150 (the texture's 1 + 149 e.r). There the outputs
+# are compared within 1024 ulp of each array's largest magnitude instead of bit for bit.
+PORTABLE_RTOL = 1024 * float(np.finfo(np.float64).eps)
+
+
+def compare(got: np.ndarray, want: np.ndarray, exact: bool) -> str | None:
+    """None when ``got`` is ``want`` bit for bit, or (not ``exact``) within PORTABLE_RTOL of the
+    array's largest magnitude; else what differs."""
+    if got.shape != want.shape:
+        return f"shape {got.shape} != {want.shape}"
+    if np.array_equal(got, want):
+        return None
+    diff = float(np.abs(got.astype(np.float64) - want).max())
+    bound = 0.0 if exact else PORTABLE_RTOL * max(1.0, float(np.abs(want).max()))
+    return None if diff <= bound else f"differs by {diff:.3g} (bound {bound:.3g})"
+
+
+def platform() -> str:
+    """What decides the last bits of numpy's transcendental functions: its version, the SIMD
+    extensions it dispatches to."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__ as features
+    return f"numpy {np.__version__}; " + " ".join(sorted(k for k, on in features.items() if on))
+
+
 def path(kind: str) -> Path:
     return GOLDEN_DIR / f"{kind}.npz"
 
@@ -284,19 +314,22 @@ def write(kind: str, results: dict[str, dict[str, np.ndarray]], inputs: dict[str
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     flat: dict[str, Any] = {f"{k}/{name}": v for k, arrays in results.items() for name, v in arrays.items()}
     flat["inputs"] = np.array(json.dumps(inputs, sort_keys=True))
+    flat["platform"] = np.array(platform())
     np.savez_compressed(path(kind), **flat)
 
 
-def read(kind: str) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str]]:
+def read(kind: str) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str], str]:
+    """(results by case key, inputs by case key, the platform they were made on)."""
     with np.load(path(kind)) as data:
         results: dict[str, dict[str, np.ndarray]] = {}
         inputs = json.loads(str(data["inputs"]))
+        made_on = str(data["platform"]) if "platform" in data.files else ""
         for name in data.files:
-            if name == "inputs":
+            if name in ("inputs", "platform"):
                 continue
             k, _, array = name.partition("/")
             results.setdefault(k, {})[array] = data[name]
-    return results, inputs
+    return results, inputs, made_on
 
 
 def update_all() -> None:

@@ -1,7 +1,9 @@
 """The model's outputs are bit-identical to its stored goldens (tests/core/model_golden.py).
 
 A refactor of core/model.py must not change one bit of rgb, alpha, the shading normal or any
-term on these cases. A change of an engine rule updates the goldens explicitly:
+term on these cases (on the numpy version and SIMD extensions the goldens were made with; on
+another platform within a bound derived from pow's ulps, model_golden.PORTABLE_RTOL).
+A change of an engine rule updates the goldens explicitly:
 SOURCE_PHONG_UPDATE_GOLDENS=1 (see model_golden.py); a missing golden fails.
 """
 
@@ -33,7 +35,8 @@ def test_cases_have_distinct_names():
 def test_model_is_bit_identical_to_its_golden(case, kind):
     if not mg.path(kind).is_file():
         pytest.fail(f"missing golden {mg.path(kind).name}: generate it with {mg.UPDATE_ENV}=1")
-    golden, inputs = mg.read(kind)
+    golden, inputs, made_on = mg.read(kind)
+    exact = made_on == mg.platform()
     k = mg.key(case.name)
     if k not in golden:
         pytest.fail(f"no golden for {case.name!r}: regenerate with {mg.UPDATE_ENV}=1")
@@ -45,10 +48,19 @@ def test_model_is_bit_identical_to_its_golden(case, kind):
     want = golden[k]
     assert sorted(got) == sorted(want)
     for name, value in want.items():
-        assert got[name].shape == value.shape, f"{case.name} {kind} {name}: shape {got[name].shape} != {value.shape}"
-        if not np.array_equal(got[name], value):
-            diff = np.abs(got[name].astype(np.float64) - value).max()
-            pytest.fail(f"{case.name} on the {kind} G-buffer: {name} differs (max |diff| {diff:.3g})")
+        problem = mg.compare(got[name], value, exact or name == "coverage")
+        assert problem is None, (f"{case.name} on the {kind} G-buffer: {name} {problem} (goldens made on "
+                                 f"{made_on!r}, running on {mg.platform()!r})")
+
+
+def test_the_comparison_is_exact_on_the_goldens_platform_and_bounded_elsewhere():
+    value = np.array([[0.25, 3.0, -7.5]])
+    one_ulp = np.nextafter(value, np.inf)
+    assert mg.compare(value.copy(), value, exact=True) is None
+    assert "differs" in mg.compare(one_ulp, value, exact=True)
+    assert mg.compare(one_ulp, value, exact=False) is None
+    assert "differs" in mg.compare(value + 1e-9, value, exact=False)
+    assert "shape" in mg.compare(value[0], value, exact=False)
 
 
 def test_inputs_check_tolerates_a_new_field_at_its_default_only():
