@@ -4,6 +4,7 @@ spec §7 and more, plus hypothesis properties over the extreme ranges of issue 4
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 from types import MappingProxyType
@@ -114,11 +115,28 @@ def unit(v) -> np.ndarray:
 def test_step1_base_is_srgb_decoded():
     # §7 step 1: base = srgb_to_linear(tex_base.rgb); sRGB 0.5 -> ((0.5 + 0.055)/1.055)^2.4
     expected = ((0.5 + 0.055) / 1.055) ** 2.4
-    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", (0.5, 0.5, 0.5, 0.25))},
+    rgb, alpha, _, _ = shade(material("base", translucent=True), {"base": texture("base", (0.5, 0.5, 0.5, 0.25))},
                              cube=np.ones((6, 3)))
     assert expected == pytest.approx(0.214041, abs=1e-6)
-    assert rgb == pytest.approx([expected] * 3, abs=1e-12)
-    assert alpha == pytest.approx(0.25)  # §7 step 11: base_a * M.a
+    assert rgb == pytest.approx([expected] * 3, rel=2 ** -24)  # the decoded texel is stored float32
+    assert alpha == pytest.approx(0.25)  # §7 step 11: base_a * M.a ($translucent: blended with it)
+
+
+def test_step1_srgb_texels_are_decoded_before_filtering():
+    # spec Q5 (decided) and §2.14: each texel decoded to linear, then the bilinear blend. A 2x2
+    # black/white checker seen at its centre blends the four texels equally: linear
+    # (0 + 1 + 1 + 0) / 4 = 0.5, where filtering the encoded values first gives
+    # srgb_to_linear(0.5) = 0.214 (0.5 is 188/255 on screen, 0.214 is 128/255).
+    checker = np.array([[[0, 0, 0, 1], [1, 1, 1, 1]], [[1, 1, 1, 1], [0, 0, 0, 1]]], dtype=np.float64)
+    rgb, alpha, _, _ = shade(material("base"), {"base": texture("base", checker)}, cube=np.ones((6, 3)))
+    assert rgb == pytest.approx([0.5] * 3, abs=1e-7)  # float32 texel tables: 0.5 exactly, the blend rounds
+    assert alpha == 1.0
+    # a texel between: sRGB 0.5 decoded alone, filtered with itself, is exactly the decoded value
+    half = np.full((2, 2, 4), 0.5)
+    rgb, alpha, _, _ = shade(material("base", translucent=True), {"base": texture("base", half)},
+                             cube=np.ones((6, 3)))
+    assert rgb == pytest.approx([((0.5 + 0.055) / 1.055) ** 2.4] * 3, rel=1e-7)  # float32 storage of the texel
+    assert alpha == pytest.approx(0.5)  # alpha is never decoded
 
 
 def test_step1_no_base_texture_is_white():
@@ -166,6 +184,22 @@ def test_step2_missing_bump_is_the_flat_normal_127_127_255():
     d = 2.0 * 127.0 / 255.0 - 1.0
     assert d == pytest.approx(-0.0039216, abs=1e-7)
     assert r.normal[0] == pytest.approx(unit((d, d, 1.0)), abs=1e-7)
+
+
+@pytest.mark.parametrize("slot", [False, True])
+def test_step2_skin_path_without_bump_uses_the_flat_textures_tilt_and_alpha(slot):
+    # spec §1.1 ($bumpmap absent: TEXTURE_NORMALMAP_FLAT, R=127 G=127 B=255, alpha reads 1) and
+    # §7 step 2: n_ts = (d, d, 1), d = 2*127/255 - 1, mask = 1. With the vertex frame S = +X,
+    # T = cross(N, S) = +Y, N = +Z: N' = normalize(d, d, 1). V = +Z and one light along +Z:
+    # R = 2 N'(N'.V) - V, L.R = 2 Nz^2 - 1, N.L = Nz; with k = 1, F = 1, boost 1 the specular is
+    # (2 Nz^2 - 1) * Nz * mask (a $bumpmap slot whose file is missing binds the same texture).
+    d = 2.0 * 127.0 / 255.0 - 1.0
+    nz = 1.0 / math.sqrt(1.0 + 2.0 * d * d)
+    m = material(*(("bump",) if slot else ()), exponent=Exponent("constant", 1.0), fresnel_ranges=F1)
+    _, _, t, r = shade(m, gbuffer=frame_pixel(), lights=[sun_from(UP)])
+    assert r.normal[0] == pytest.approx([d * nz, d * nz, nz], abs=1e-15)
+    assert nz < 1.0 - 1e-5  # the tilt is there: 1 - Nz = 1.5e-5
+    assert t["specular"] == pytest.approx([(2.0 * nz * nz - 1.0) * nz] * 3, abs=1e-15)
 
 
 # --- §7 step 3 ------------------------------------------------------------------------------------
@@ -497,6 +531,16 @@ def test_step9_blendtintbybasealpha():
     assert alpha == 1.0  # §7 step 11: M.a with blendtint
 
 
+def test_step9_selfillum_wins_over_blendtintbybasealpha():
+    # skin_dx9_helper.cpp: bBlendTintByBaseAlpha = $blendtintbybasealpha && !$selfillum. Base
+    # white a = 0.5, $color 0.5, cube 0.1: albedo = base * M = 0.5 (not the blend-tint lerp 0.75),
+    # Dc = lerp(0.05, 1 * 0.5, 0.5) = 0.275
+    m = material("base", color=(0.5, 0.5, 0.5), blend_tint_by_base_alpha=True, blend_tint_color_over_base=1.0,
+                 selfillum=SelfIllum())
+    rgb, _, _, _ = shade(m, {"base": texture("base", (1, 1, 1, 0.5))}, cube=np.full((6, 3), 0.1))
+    assert rgb == pytest.approx([0.275] * 3, abs=1e-12)
+
+
 def test_step9_selfillum_by_base_alpha():
     # spec §2.9: Dc = lerp(Dc, tint*albedo, base.a); ambient 0.1, base white a = 0.5, tint 2 -> 0.1 + 1.9*0.5
     m = material("base", selfillum=SelfIllum(tint=(2.0, 2.0, 2.0)))
@@ -520,6 +564,20 @@ def test_step9_selfillumfresnel():
     m = material(selfillum=SelfIllum(fresnel=True, fresnel_min_max_exp=(0.5, 2.0, 2.0)))
     rgb, _, _, _ = shade(m, gbuffer=frame_pixel(), eye=view_at(0.5))
     assert rgb == pytest.approx([0.875] * 3, abs=1e-12)
+
+
+def test_step9_selfillumfresnel_uses_the_vertex_normal_not_the_bumped_one():
+    # spec §2.9: Nv = normalize(vertex normal). Vertex normal +Z, eye on +Z: Nv·V = 1 -> s = 1
+    # (min 0, max 1, exp 2: bias 0, scale 1). A bump texel tilting N by 45° would give
+    # (N·V)^2 = 0.5. Black cube, no lights: Dc = lerp(0, tint * albedo * max, base.a * s) with
+    # albedo = base * $color = 0.5 -> 0.5 (0.25 with the bumped normal).
+    r2 = math.sqrt(0.5)
+    bump = texture("bump", ((r2 + 1) / 2, 0.5, (r2 + 1) / 2, 1.0))
+    m = material("bump", color=(0.5, 0.5, 0.5), selfillum=SelfIllum(fresnel=True, fresnel_min_max_exp=(0.0, 1.0, 2.0)))
+    rgb, _, t, r = shade(m, {"bump": bump}, gbuffer=frame_pixel())
+    assert r.normal[0] == pytest.approx([r2, 0.0, r2], abs=1e-6)  # the bump is applied to N
+    assert rgb == pytest.approx([0.5] * 3, abs=1e-12)
+    assert t["selfillum"] == pytest.approx([0.5] * 3, abs=1e-12)
 
 
 def test_step9_selfillum_clamps_the_diffuse_at_zero():
@@ -591,6 +649,85 @@ def test_step11_alpha_rules():
     assert shade(material("base", alpha=0.8), base)[1] == pytest.approx(0.4)
     assert shade(material("base", alpha=0.8, basemap_alpha_phong_mask=True), base)[1] == pytest.approx(0.8)
     assert shade(material("base", alpha=0.8, selfillum=SelfIllum()), base)[1] == pytest.approx(0.8)
+
+
+def vtf_base(alpha: float, flags: int) -> Texture:
+    px = np.array([1.0, 1.0, 1.0, alpha], dtype=np.float32).reshape(1, 1, 1, 4)
+    return Texture("test/base", "base", "sRGB", px, source_file="materials/test/base.vtf", format="DXT5", flags=flags)
+
+
+@pytest.mark.parametrize(("fields", "base_alpha", "flags", "expected"), [
+    # opaque (no $translucent, $alphatest, $alpha < 1, $vertexalpha): DisableAlphaBlending, alpha 1
+    ({}, 0.25, 0x2000, 1.0),
+    # $translucent with a base VTF flagged EIGHTBITALPHA / ONEBITALPHA: blended with base.a * M.a
+    ({"translucent": True}, 0.25, 0x2000, 0.25),
+    ({"translucent": True}, 0.25, 0x1000, 0.25),
+    # $translucent but the VTF has no alpha flag: TextureIsTranslucent is false, opaque
+    ({"translucent": True}, 0.25, 0x0004, 1.0),
+    # $alpha 0.5 (IsAlphaModulating): blended with the shader's alpha 0.25 * 0.5, even when opaque
+    ({"alpha": 0.5}, 0.25, 0x0000, 0.125),
+    # $vertexalpha: blended with the shader's alpha (which never reads the vertex alpha, spec §1.1)
+    ({"vertex_alpha": True}, 0.25, 0x2000, 0.25),
+    # $selfillum: the base alpha is the glow mask, not opacity (TextureIsTranslucent false)
+    ({"translucent": True, "selfillum": SelfIllum()}, 0.25, 0x2000, 1.0),
+    # $alphatest, reference 0.5: 0.25 is discarded, 0.75 drawn opaque (not blended)
+    ({"alpha_test": True, "alpha_test_reference": 0.5}, 0.25, 0x2000, 0.0),
+    ({"alpha_test": True, "alpha_test_reference": 0.5}, 0.75, 0x2000, 1.0),
+    ({"alpha_test": True, "alpha_test_reference": 0.8}, 0.75, 0x2000, 0.0),
+    # $alphatest with $alpha 0.5: the test on 0.75 * 0.5 = 0.375 against 0.3 passes, then blended
+    ({"alpha_test": True, "alpha_test_reference": 0.3, "alpha": 0.5}, 0.75, 0x2000, 0.375),
+])
+def test_output_alpha_follows_the_engines_blend_state(fields, base_alpha, flags, expected):
+    # BaseShader.cpp SetNormalBlendingShadowState / TextureIsTranslucent (engine code, not in the
+    # spec), on §7 step 11's alpha = lerp(base.a * M.a, M.a, bamask) or M.a with self-illumination
+    known = {f.name for f in dataclasses.fields(SourceMaterial)}
+    m = material("base", **{k: v for k, v in fields.items() if k in known})
+    for k, v in fields.items():
+        if k not in known:  # fields the resolver adds (contract: read with getattr until then)
+            object.__setattr__(m, k, v)
+    _, alpha, _, r = shade(m, {"base": vtf_base(base_alpha, flags)})
+    assert alpha == pytest.approx(expected, abs=1e-7)
+    assert r.additive is False
+
+
+@pytest.mark.parametrize(("reference", "base_alpha", "expected"), [
+    (None, 0.65, 0.0), (None, 0.75, 1.0),  # no $alphatestreference: the default state's 0.7
+    (0.0, 0.65, 0.0), (0.0, 0.75, 1.0),  # 0 is not > 0: the default 0.7 again
+    (0.6, 0.65, 1.0),
+])
+def test_alpha_test_reference_defaults_to_the_engines_0_7(reference, base_alpha, expected):
+    # DrawSkin_DX9_Internal: AlphaFunc(GEQUAL, $alphatestreference) only when it is > 0; otherwise
+    # CShaderShadowDX8::SetDefaultState's AlphaFunc(GEQUAL, 0.7)
+    m = material("base", alpha_test=True)
+    if reference is not None:
+        object.__setattr__(m, "alpha_test_reference", reference)
+    assert shade(m, {"base": vtf_base(base_alpha, 0x2000)})[1] == expected
+
+
+def test_additive_adds_the_colour_weighted_by_the_shaders_alpha_when_it_blends():
+    # SetAdditiveBlendingShadowState: ONE, ONE when nothing is translucent (alpha 1), SRC_ALPHA, ONE
+    # with $alpha < 1: the pixel adds rgb * alpha and hides nothing behind it
+    m = material("base")
+    object.__setattr__(m, "additive", True)
+    _, alpha, _, r = shade(m, {"base": vtf_base(0.25, 0x2000)}, cube=np.ones((6, 3)))
+    assert r.additive is True and alpha == 1.0
+    m2 = replace(m, alpha=0.5)
+    object.__setattr__(m2, "additive", True)
+    _, alpha, _, r = shade(m2, {"base": vtf_base(0.25, 0x2000)}, cube=np.ones((6, 3)))
+    assert r.additive is True and alpha == pytest.approx(0.125)
+
+
+def test_without_a_base_texture_the_skin_path_is_opaque_whatever_alpha_says():
+    # DrawSkin_DX9_Internal calls SetDefaultBlendingShadowState only when $basetexture is a texture
+    assert shade(material(alpha=0.5))[1] == 1.0
+    assert shade(material("base", alpha=0.5))[1] == pytest.approx(0.5)  # the slot without its file
+
+
+def test_loose_images_are_translucent_by_their_alpha():
+    # a PNG/TGA has no VTF flags: an alpha below 1 anywhere counts as the ALPHA flag
+    m = material("base", translucent=True)
+    assert shade(m, {"base": texture("base", (1, 1, 1, 0.5))})[1] == pytest.approx(0.5)
+    assert shade(m, {"base": texture("base", (1, 1, 1, 1.0))})[1] == 1.0
 
 
 def test_step12_display_encoding():
@@ -802,14 +939,14 @@ def test_property_exponent_to_infinity_narrows_the_lobe():
 
 def test_fast_sampler_equals_texture_sample():
     # the model's prepared bilinear lookup is texture.sample (repeat, clamp, strips), to float32 precision
-    from source_phong_addon.core.model import _Sampler
+    from source_phong_addon.core.sampler import Sampler
     from source_phong_addon.core.texture import sample
 
     rng = np.random.default_rng(3)
     uv = rng.uniform(-2, 3, (5000, 2))
     for shape, clamp in (((8, 16, 4), False), ((8, 16, 4), True), ((1, 32, 4), False), ((3, 5, 4), False)):
-        t = texture("base", rng.uniform(-2, 2, shape), clamp=clamp)
-        assert np.abs(_Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
+        t = texture("bump", rng.uniform(-2, 2, shape), clamp=clamp)  # raw: filtered as stored
+        assert np.abs(Sampler(t)(uv[:, 0], uv[:, 1]).T - sample(t, uv)).max() < 1e-6
 
 
 def test_non_finite_texels_stay_finite():
