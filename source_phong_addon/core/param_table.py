@@ -138,8 +138,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _P("$alpha", "float", 1.0, "§2.8, §2.12", "alpha", clamp="[0, 1]", scope="all", group_input="Alpha"),
     _P("$translucent", "flag", 0, "§2.12", "translucent", scope="all", note="alpha-blended"),
     _P("$alphatest", "flag", 0, "§2.12", "alpha_test", scope="all"),
-    _P("$alphatestreference", "float", 0.5, "§2.12", "alpha_test_reference", scope="all",
-       note="the cut-off of $alphatest; the spec does not state the default: 0.5 as agreed for every part"),
+    _P("$alphatestreference", "float", 0.7, "§2.12", "alpha_test_reference", scope="all",
+       note="the cut-off of $alphatest, used only when > 0 (DrawSkin_DX9_Internal); unset or <= 0: the "
+            "default shadow state's AlphaFunc(GEQUAL, 0.7) (CShaderShadowDX8::SetDefaultState)"),
     _P("$additive", "flag", 0, "§2.12", "additive", scope="all", note="output added, not alpha-blended"),
     _P("$nocull", "flag", 0, "§4.7", "nocull", scope="all", note="back faces drawn (no VFACE flip)"),
     _P("$vertexalpha", "flag", 0, "§1.1", "vertex_alpha", scope="all",

@@ -483,6 +483,11 @@ def _albedo(c: _Ctx) -> tuple[Vec3, float]:
     return color, min(max(c.v.float("$alpha"), 0.0), 1.0)
 
 
+def _alpha_test_reference(value: float) -> float:
+    """Only a reference > 0 is set; otherwise the default shadow state's 0.7 holds (spec §2.12)."""
+    return value if value > 0.0 else float_default("$alphatestreference")
+
+
 def _opacity(c: _Ctx, phong: bool) -> dict[str, bool | float]:
     """Blending, alpha test and culling (spec §2.12, §4.7): none set means opaque."""
     v = c.v
@@ -491,7 +496,7 @@ def _opacity(c: _Ctx, phong: bool) -> dict[str, bool | float]:
     return {
         "translucent": v.flag("$translucent"),
         "alpha_test": v.flag("$alphatest"),
-        "alpha_test_reference": v.float("$alphatestreference"),
+        "alpha_test_reference": _alpha_test_reference(v.float("$alphatestreference")),
         "additive": v.flag("$additive"),
         "nocull": v.flag("$nocull"),
         "vertex_alpha": v.flag("$vertexalpha"),

@@ -198,7 +198,7 @@ class Sampler:
         # Reduce huge coordinates first (a capped lobe can reach FLT_MAX; indices are int64).
         if not np.abs(u).max(initial=0.0) < 1e9:
             u = np.clip(u, -1.0, 2.0) if self.clamp_s else u - np.floor(u)
-        x = u * self.w
+        x: np.ndarray = np.multiply(u, self.w)
         x -= 0.5
         x0 = np.floor(x)
         x -= x0
@@ -220,6 +220,7 @@ class Sampler:
             self._build()
         xj, fx = self.columns(u)
         if rows is None and self.h > 1:
+            assert v is not None, "a 2-D texture needs v or rows"
             rows = self.rows(v)
         if np.ndim(offset) or offset:
             xj += offset
@@ -231,6 +232,7 @@ class Sampler:
             index = np.empty(2 * n, dtype=np.int64)
             np.add(ya, xj, out=index[:n])
             np.add(yb, xj, out=index[n:])
+        assert self.texels is not None and self.steps is not None  # built above
         # Gathered texel-major into reused buffers (np.take copies whole rows), lerped as long flat
         # arrays (each weight repeated per channel), made channel-major once at the end.
         width = self.texels.shape[1]

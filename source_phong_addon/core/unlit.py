@@ -74,7 +74,8 @@ def _envmap(material: SourceMaterial, cube: EnvCube, normal: tuple[np.ndarray, .
     env *= _finite3(e.tint, (1.0, 1.0, 1.0), "$envmaptint", w)[:, None]
     contrast = _finite(getattr(e, "contrast", 0.0), 0.0, "$envmapcontrast", w)
     env = env + (env * env - env) * contrast
-    saturation = _finite3(np.broadcast_to(getattr(e, "saturation", 1.0), (3,)), (1.0, 1.0, 1.0), "$envmapsaturation", w)
+    saturation = _finite3(tuple(np.broadcast_to(getattr(e, "saturation", 1.0), (3,))), (1.0, 1.0, 1.0),
+                          "$envmapsaturation", w)
     grey = GREY[0] * env[0] + GREY[1] * env[1] + GREY[2] * env[2]
     return grey + (env - grey) * saturation[:, None]
 
@@ -145,11 +146,12 @@ def evaluate(material: SourceMaterial, textures: Mapping[str, Texture], gbuffer:
         w.append(f"{material.path}: no envmap cube given; the envmap term is 0")
     normals = flat.get("vertex_normal", flat.get("normal"))
     assert normals is not None  # GBuffer requires one of them
-    (nx, ny, nz), _ = normalize(tuple(normals[index].T.copy()))  # type: ignore[arg-type]
+    (nx, ny, nz), _ = normalize(tuple(normals[index].T.copy()))
     if material.envmap is not None and cube is not None:
         p = flat["position"][index]
         to_eye = (eye[0] - p[:, 0], eye[1] - p[:, 1], eye[2] - p[:, 2])
-        env = _envmap(material, cube if callable(cube) else prepare_cube(cube), (nx, ny, nz), to_eye, w)
+        env = _envmap(material, cube if callable(cube) else prepare_cube(cube),  # type: ignore[arg-type]
+                      (nx, ny, nz), to_eye, w)
     out_rgb = np.zeros((count, 3))
     out_rgb[index] = (lit + env).T
     out_alpha = np.zeros(count)

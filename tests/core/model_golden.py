@@ -210,7 +210,7 @@ def _jsonable(value: object) -> object:
 def _fingerprint(material: SourceMaterial, textures: dict[str, Texture]) -> str:
     """The resolved fields and texture texels a sample case was built from: when these change,
     the resolver or the texture loader changed, not the model (the test says so)."""
-    skip = {"params", "warnings", "unsupported", "proxies", "textures"}
+    skip = {"path", "params", "warnings", "unsupported", "proxies", "textures"}  # path: where the clone is
     known = {f.name: _jsonable(getattr(material, f.name)) for f in fields(material) if f.name not in skip}
     tex = {role: hashlib.sha256(np.ascontiguousarray(t.pixels).tobytes()).hexdigest()[:16]
            for role, t in sorted(textures.items())}
@@ -226,6 +226,7 @@ def inputs_changed(stored: str, case: Case) -> str | None:
     if not stored or not case.inputs:
         return "the case's kind changed"
     old, new = json.loads(stored), json.loads(case.inputs)
+    old["material"].pop("path", None)  # goldens made before the path was left out
     if old["textures"] != new["textures"]:
         return f"texture texels changed: {old['textures']} -> {new['textures']}"
     defaults = {f.name: f for f in fields(SourceMaterial)}

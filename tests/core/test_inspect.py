@@ -44,7 +44,7 @@ def test_schema_on_the_wiki_example(capsys, samples):
     assert p["missing_textures"] == []
     assert p["shading"] == {"model": "vertexlitgeneric", "half_lambert": True, "luminance_phong_mask": 0.0,
                             "selfillum": False, "detail": None}
-    assert p["opacity"] == {"alpha": 1.0, "translucent": False, "alpha_test": False, "alpha_test_reference": 0.5,
+    assert p["opacity"] == {"alpha": 1.0, "translucent": False, "alpha_test": False, "alpha_test_reference": 0.7,
                             "additive": False, "nocull": False, "vertex_alpha": False}
     assert roles["base"]["path"] == "models/sample/alyx_faceandhair"
     assert isinstance(p["warnings"], list) and p["unsupported"] == []

@@ -285,7 +285,8 @@ def test_unlitgeneric_resolves_opacity_and_detail_not_phong_keys():
 def test_opacity_fields_and_defaults():
     m = mat(BUMP)
     assert (m.translucent, m.alpha_test, m.additive, m.nocull, m.vertex_alpha) == (False,) * 5
-    assert m.alpha_test_reference == 0.5
+    assert m.alpha_test_reference == 0.7  # the default shadow state's AlphaFunc(GEQUAL, 0.7)
+    assert mat(BUMP + ' "$alphatestreference" "0"').alpha_test_reference == 0.7  # only > 0 is set
     m = mat(BUMP + ' "$alphatest" "1" "$alphatestreference" ".3" "$additive" "1" "$nocull" "1" "$vertexalpha" "1"')
     assert m.alpha_test and m.alpha_test_reference == pytest.approx(0.3)
     assert m.additive and m.nocull and m.vertex_alpha
