@@ -29,15 +29,22 @@ engine prints a warning and goes on); ``parse(..., strict=True)`` raises the fir
 from __future__ import annotations
 
 import re
-from bisect import bisect_right
 from dataclasses import dataclass, field
 
 from .errors import SourcePhongError
 
-__all__ = ["KVDocument", "KVNode", "VMTSyntaxError", "decode", "parse"]
+__all__ = ["MAX_DIAGNOSTICS", "MAX_KEYS", "MAX_TOKENS", "KVDocument", "KVNode", "VMTSyntaxError", "decode", "parse"]
 
 TOKEN_LIMIT = 4095  # KEYVALUES_TOKEN_SIZE - 1
 MAX_DEPTH = 64  # deeper nesting is refused outright (no VMT needs more than ~4)
+# Budgets per file. Real materials hold tens of keys and hundreds of tokens; the limits are far
+# above that and keep time and memory linear in, and bounded by, the file (a megabyte of ``{}``
+# pairs or of duplicate keys is refused in well under a second instead of costing gigabytes).
+MAX_TOKENS = 500_000  # tokens read before the file is refused
+MAX_KEYS = 100_000  # keys and blocks (every level together) before the file is refused
+MAX_DIAGNOSTICS = 100  # problems listed per file; the rest are counted in one summary line
+_BINARY_SAMPLE = 4096  # characters looked at to tell text from binary data
+_BINARY = re.compile("[\x00-\x08\x0e-\x1f\x7f\ufffd]")
 
 _TOKEN = re.compile(
     r"""
@@ -129,41 +136,61 @@ def decode(data: bytes) -> str:
 
 
 class _Tokens:
-    """The token stream of one text, with line/column lookup."""
+    """The token stream of one text, read lazily, with line/column lookup.
 
-    __slots__ = ("items", "i", "newlines", "path", "diagnostics")
+    Memory stays proportional to the text, not to its token or line count: tokens are produced
+    one at a time (one of look-ahead), and line numbers are counted from a cursor that follows
+    the parser (``text.count`` between the last position asked for and this one), so a file of
+    blank lines or of ``{}`` pairs costs no Python object per line or per token.
+    """
+
+    __slots__ = ("text", "path", "diagnostics", "_it", "_ahead", "count", "last_end", "_pos", "_line",
+                 "_start", "suppressed", "keys")
 
     def __init__(self, text: str, path: str, diagnostics: list[VMTSyntaxError]):
+        self.text = text
         self.path = path
         self.diagnostics = diagnostics
-        self.newlines = [m.start() for m in re.finditer("\n", text)]
-        items: list[tuple[int, str, int, bool, bool]] = []  # kind, text, pos, quoted, conditional
-        append = items.append
+        self._it = self._scan()
+        self._ahead: list[tuple[int, str, int, bool, bool]] = []  # pushed back / peeked
+        self.count = 0
+        self.last_end = 0
+        self._pos = 0
+        self._line = 1
+        self._start = 0
+        self.suppressed = 0
+        self.keys = 0
+
+    def _scan(self):
+        text = self.text
         for m in _TOKEN.finditer(text):
             kind = m.lastgroup
             if kind == "ws" or kind == "lc":
                 continue
             tok = m.group()
             pos = m.start()
+            self.last_end = m.end()
             if kind == "bc":
                 if not tok.endswith("*/") or len(tok) < 4:
                     self.error(pos, "'*/' to close the comment", "end of file")
                 continue
+            self.count += 1
+            if self.count > MAX_TOKENS:
+                line, col = self.linecol(pos)
+                raise VMTSyntaxError(self.path, line, col, f"at most {MAX_TOKENS} tokens in one file (the limit)")
             if kind == "br":
-                append((_OPEN if tok == "{" else _CLOSE, tok, pos, False, False))
+                yield (_OPEN if tok == "{" else _CLOSE, tok, pos, False, False)
             elif kind == "q":
                 if len(tok) < 2 or not tok.endswith('"'):
                     self.error(pos, "a closing '\"' for the string opened here", "end of file")
                     body = tok[1:]
                 else:
                     body = tok[1:-1]
-                append((_STR, self._limit(body, pos), pos, True, False))
+                yield (_STR, self._limit(body, pos), pos, True, False)
             else:
                 b = tok.find("[")
                 cond = b >= 0 and "]" in tok[b + 1 :]
-                append((_STR, self._limit(tok, pos), pos, False, cond))
-        self.items = items
-        self.i = 0
+                yield (_STR, self._limit(tok, pos), pos, False, cond)
 
     def _limit(self, tok: str, pos: int) -> str:
         if len(tok) > TOKEN_LIMIT:
@@ -172,27 +199,47 @@ class _Tokens:
         return tok
 
     def linecol(self, pos: int) -> tuple[int, int]:
-        n = bisect_right(self.newlines, pos - 1) if pos else 0
-        start = self.newlines[n - 1] + 1 if n else 0
-        return n + 1, pos - start + 1
+        """1-based (line, column) of ``pos``; linear over a pass that moves mostly forwards."""
+        text = self.text
+        if pos >= self._pos:
+            n = text.count("\n", self._pos, pos)
+            if n:
+                self._line += n
+                self._start = text.rfind("\n", self._pos, pos) + 1
+        else:
+            n = text.count("\n", pos, self._pos)
+            if n:
+                self._line -= n
+                self._start = text.rfind("\n", 0, pos) + 1
+        self._pos = pos
+        return self._line, pos - self._start + 1
 
     def error(self, pos: int, expected: str, found: str | None = None) -> None:
+        if len(self.diagnostics) >= MAX_DIAGNOSTICS:
+            self.suppressed += 1  # counted, summarised once at the end (``parse``)
+            return
         line, col = self.linecol(pos)
         self.diagnostics.append(VMTSyntaxError(self.path, line, col, expected, found))
 
     def next(self):
-        if self.i >= len(self.items):
-            return None
-        tok = self.items[self.i]
-        self.i += 1
-        return tok
+        if self._ahead:
+            return self._ahead.pop()
+        return next(self._it, None)
 
     def peek(self):
-        return self.items[self.i] if self.i < len(self.items) else None
+        if not self._ahead:
+            tok = next(self._it, None)
+            if tok is None:
+                return None
+            self._ahead.append(tok)
+        return self._ahead[-1]
+
+    def push_back(self, tok) -> None:
+        self._ahead.append(tok)
 
     @property
     def end(self) -> int:
-        return self.items[-1][2] + len(self.items[-1][1]) if self.items else 0
+        return self.last_end
 
 
 def _describe(tok) -> str:
@@ -200,6 +247,38 @@ def _describe(tok) -> str:
         return "end of file"
     text = tok[1] if len(tok[1]) <= 40 else tok[1][:37] + "..."
     return f"'{text}'" if not tok[3] else f'"{text}"'
+
+
+def _count_key(toks: _Tokens, pos: int) -> None:
+    toks.keys += 1
+    if toks.keys > MAX_KEYS:
+        line, col = toks.linecol(pos)
+        raise VMTSyntaxError(toks.path, line, col, f"at most {MAX_KEYS} keys in one file (the limit)")
+
+
+class _Summary(VMTSyntaxError):
+    """The one line that stands for the problems not listed (``MAX_DIAGNOSTICS``)."""
+
+    def __init__(self, path: str, count: int) -> None:
+        self.expected, self.found = "", None
+        SourcePhongError.__init__(
+            self, f"{count} more problem(s) not listed (at most {MAX_DIAGNOSTICS} per file)", path, None, None
+        )
+        self.line, self.column = 1, 1  # numbered for consumers that sort or print by line
+
+
+def _refuse_binary(text: str, path: str) -> None:
+    """A KeyValues file is text: refuse data whose start is mostly control bytes or undecodable."""
+    sample = text[:_BINARY_SAMPLE]
+    bad = _BINARY.findall(sample)
+    if bad and len(bad) * 10 > len(sample):
+        first = _BINARY.search(sample).start()
+        line = sample.count("\n", 0, first) + 1
+        col = first - (sample.rfind("\n", 0, first) + 1) + 1
+        raise VMTSyntaxError(
+            path, line, col, "text KeyValues",
+            f"binary data ({len(bad)} control or undecodable characters in the first {len(sample)})",
+        )
 
 
 def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> None:
@@ -237,6 +316,7 @@ def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> Non
             if depth >= MAX_DEPTH:
                 raise VMTSyntaxError(path, line, col, f"at most {MAX_DEPTH} nested blocks")
             node = KVNode(text, [], line, col, path, cond)
+            _count_key(toks, pos)
             children.append(node)
             _parse_block(toks, node, value[2], depth + 1)
             continue
@@ -246,12 +326,20 @@ def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> Non
         peek = toks.peek()
         if peek is not None and peek[4]:
             cond = peek[1]
-            toks.i += 1
+            toks.next()
+        _count_key(toks, pos)
         children.append(KVNode(text, value[1], line, col, path, cond))
 
 
 def parse(text: str, path: str = "<string>", *, strict: bool = False) -> KVDocument:
-    """Parse KeyValues text (``str``; use ``decode`` for bytes) the engine's way."""
+    """Parse KeyValues text (``str``; use ``decode`` for bytes) the engine's way.
+
+    Line ends may be LF, CRLF or CR alone (old Mac editors): each counts as one line. Binary
+    data and files beyond the budgets above raise ``VMTSyntaxError``.
+    """
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    _refuse_binary(text, path)
     doc = KVDocument(path)
     toks = _Tokens(text, path, doc.diagnostics)
     while True:
@@ -267,13 +355,14 @@ def parse(text: str, path: str = "<string>", *, strict: bool = False) -> KVDocum
             if target is None or target[0] != _STR or not target[1]:
                 toks.error(pos, f"a file name after {name}", _describe(target))
                 if target is not None and target[0] != _STR:
-                    toks.i -= 1
+                    toks.push_back(target)
                 continue
             line, col = toks.linecol(pos)
             doc.directives.append((name.lower(), target[1], line, col))
             continue
         line, col = toks.linecol(pos)
         root = KVNode(name, [], line, col, path)
+        _count_key(toks, pos)
         brace = toks.next()
         if brace is not None and brace[4]:
             root.condition = brace[1]
@@ -283,6 +372,8 @@ def parse(text: str, path: str = "<string>", *, strict: bool = False) -> KVDocum
             _parse_block(toks, root, brace[2], 1)
         else:
             toks.error(brace[2] if brace else toks.end, f"'{{' after '{name}'", _describe(brace))
+    if toks.suppressed:
+        doc.diagnostics.append(_Summary(path, toks.suppressed))
     if strict and doc.diagnostics:
         raise doc.diagnostics[0]
     return doc

@@ -31,6 +31,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from .errors import SourcePhongError
 from .params import ProxySpec, SourceMaterial
 
 TRANSLATED = frozenset(
@@ -193,6 +194,24 @@ class Chain:
 
 
 _REF = re.compile(r"^\s*([^\[\s]+)\s*(?:\[\s*(-?\d+)[^\]]*\])?")
+VECTOR_COMPONENTS = 4  # CMaterialVar holds at most 4 components; $var[i] must name one of them
+
+
+def _check_refs(material: SourceMaterial, p: ProxySpec) -> None:
+    """Refuse a ``$var[i]`` whose component is not 0..3 before anything is allocated for it
+    (the engine indexes its 4-float vector without a check: out-of-range is undefined there)."""
+    for key, value in p.params:
+        m = _REF.match(value)
+        if m is None or m.group(2) is None:
+            continue
+        digits = m.group(2)
+        if len(digits.lstrip("-")) > 2 or not 0 <= int(digits) < VECTOR_COMPONENTS:
+            shown = digits if len(digits) <= 20 else digits[:17] + "..."
+            raise SourcePhongError(
+                f"proxy {p.name}: {key} {m.group(1)}[{shown}]: component index outside "
+                f"0..{VECTOR_COMPONENTS - 1} (a material variable has {VECTOR_COMPONENTS} components)",
+                material.path, p.line,
+            )
 _NUM = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
@@ -429,6 +448,7 @@ def run_chain(material: SourceMaterial, t: Scalar, frame_counts: Mapping[str, in
     # static value (a black $color from an unrun "YellowLevel" would be worse than no animation)
     unknown: dict[str, str] = {}
     for p in material.proxies:
+        _check_refs(material, p)
         outs = [_ref(v)[0] for k, v in p.params if k in _RESULT_KEYS]
         if p.name.lower() not in TRANSLATED:
             unknown.update((o, p.name) for o in outs)

@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .keyvalues import KVDocument, KVNode, VMTSyntaxError, decode, parse
+from .keyvalues import MAX_DIAGNOSTICS, KVDocument, KVNode, VMTSyntaxError, decode, parse
 from .profiles import Profile, get_profile
 
 __all__ = [
@@ -49,6 +49,8 @@ __all__ = [
 
 MAX_PATCH_DEPTH = 10  # AccumulateRecursiveVmtPatches: nCount < 10
 MAX_BASE_DEPTH = 8
+MAX_FILE_BYTES = 64 << 20  # a VMT (or #base / patch file) larger than this is refused unread
+MAX_WARNINGS = MAX_DIAGNOSTICS  # evaluation warnings listed per material; the rest are counted
 
 # shadersystem.cpp s_pShaderStateString: keys that are material flags, not shader variables.
 MATERIAL_FLAGS = frozenset(
@@ -367,6 +369,7 @@ class _Loader:
             raise VMTIncludeError(
                 node.file, node.line, node.column, f"the {what} {target!r} in the search paths", "no such file"
             )
+        _check_size(len(data), norm)
         return data, norm
 
     def document(self, data: bytes, display: str) -> KVDocument:
@@ -407,62 +410,94 @@ class _Loader:
         return root
 
 
+def _check_size(size: int, display: str) -> None:
+    if size > MAX_FILE_BYTES:
+        limit = f"a file of at most {MAX_FILE_BYTES >> 20} MiB (the limit)"
+        raise VMTSyntaxError(display, 1, 1, limit, f"{size} bytes")
+
+
+class _Index:
+    """First child of each name in a block, kept as children are appended, so merging n keys
+    into a block of m costs O(n + m), not O(n * m) (``FindKey`` is a linear scan in the engine,
+    harmless at its sizes, quadratic at a hostile file's)."""
+
+    __slots__ = ("node", "first", "fold")
+
+    def __init__(self, node: KVNode, fold: bool) -> None:
+        self.node = node
+        self.fold = fold  # case-insensitive (FindKey) or exact (Q_strcmp)
+        self.first: dict[str, int] = {}
+        for i, child in enumerate(node.children):
+            self.first.setdefault(child.key.lower() if fold else child.key, i)
+
+    def get(self, key: str) -> KVNode | None:
+        i = self.first.get(key.lower() if self.fold else key)
+        return None if i is None else self.node.children[i]
+
+    def set(self, key: str, new: KVNode) -> None:
+        """Overwrite the first child of that name, or append ``new``."""
+        k = key.lower() if self.fold else key
+        kids = self.node.children
+        i = self.first.get(k)
+        if i is None:
+            self.first[k] = len(kids)
+            kids.append(new)
+        else:
+            kids[i] = new
+
+    def block(self, template: KVNode) -> KVNode:
+        """The first child of that name as a block (created if missing)."""
+        found = self.get(template.key)
+        if found is None:
+            found = KVNode(template.key, [], template.line, template.column, template.file)
+            self.set(template.key, found)
+        elif not found.is_block:
+            found.value = []
+        return found
+
+
 def _merge_base(node: KVNode, base: KVNode, origin: str) -> None:
     """``RecursiveMergeKeyValues``: keep our keys, merge same-named blocks, append the rest."""
+    index = _Index(node, fold=False)  # Q_strcmp: case-sensitive here
     for bchild in base.children:
-        for child in node.children:
-            if child.key == bchild.key:  # Q_strcmp: case-sensitive here
-                if child.is_block and bchild.is_block:
-                    _merge_base(child, bchild, origin)
-                break
-        else:
-            c = bchild.copy()
-            c.origin = c.origin or origin
-            node.children.append(c)
+        child = index.get(bchild.key)
+        if child is not None:
+            if child.is_block and bchild.is_block:
+                _merge_base(child, bchild, origin)
+            continue
+        c = bchild.copy()
+        c.origin = c.origin or origin
+        index.set(c.key, c)
 
 
-def _set_leaf(dest: KVNode, src: KVNode, origin: str) -> None:
-    """``KeyValues::SetString``: overwrite the first key of that name, or append one."""
+def _leaf(src: KVNode, origin: str) -> KVNode:
+    """``KeyValues::SetString``'s new key: a copy of ``src`` marked with where it came from."""
     new = src.copy()
     new.origin = origin
-    kids = dest.children
-    lname = src.key.lower()
-    for i, child in enumerate(kids):
-        if child.key.lower() == lname:
-            kids[i] = new
-            return
-    kids.append(new)
-
-
-def _find_or_create_block(dest: KVNode, name: str, template: KVNode) -> KVNode:
-    found = dest.find(name)
-    if found is None:
-        found = KVNode(template.key, [], template.line, template.column, template.file)
-        dest.children.append(found)
-    elif not found.is_block:
-        found.value = []
-    return found
+    return new
 
 
 def _merge_keyvalues(src: KVNode, dest: KVNode) -> None:
     """``MergeKeyValues``: add src's keys to dest, overwriting."""
+    index = _Index(dest, fold=True)
     for child in src.children:
         if not child.is_block:
-            _set_leaf(dest, child, child.origin)
+            index.set(child.key, _leaf(child, child.origin))
     for child in src.children:
         if child.is_block:
-            _merge_keyvalues(child, _find_or_create_block(dest, child.key, child))
+            _merge_keyvalues(child, index.block(child))
 
 
 def _insert_keyvalues(dst: KVNode, src: KVNode, check_existence: bool, origin: str) -> None:
     """``InsertKeyValues``: insert (add or overwrite) or replace (overwrite existing only)."""
+    index = _Index(dst, fold=True)
     for child in src.children:
-        if check_existence and dst.find(child.key) is None:
+        if check_existence and index.get(child.key) is None:
             continue
         if child.is_block:
-            _insert_keyvalues(_find_or_create_block(dst, child.key, child), child, check_existence, origin)
+            _insert_keyvalues(index.block(child), child, check_existence, origin)
         else:
-            _set_leaf(dst, child, origin)
+            index.set(child.key, _leaf(child, origin))
 
 
 def _expand_patch(root: KVNode, loader: _Loader, start: str) -> tuple[KVNode, tuple[str, ...]]:
@@ -515,7 +550,15 @@ def evaluate(
     mat = EvaluatedMaterial(
         path or root.file, root.key, profile, patch_chain=patch_chain, warnings=warnings if warnings is not None else []
     )
-    warn = mat.warnings.append
+    suppressed = 0
+
+    def warn(message: str) -> None:
+        nonlocal suppressed
+        if len(mat.warnings) < MAX_WARNINGS:
+            mat.warnings.append(message)
+        else:
+            suppressed += 1
+
     fb = fallback_block(root, profile)
     entries: list[tuple[KVNode, str | None]] = []
     if fb is not None:
@@ -572,6 +615,8 @@ def evaluate(
                     params.setdefault(kv.key.lower(), kv.value)
             out.append(Proxy(p.key, params, p.line, p.is_block))
         mat.proxies = tuple(out)
+    if suppressed:
+        mat.warnings.append(f"{mat.path}: {suppressed} more warning(s) not listed (at most {MAX_WARNINGS} per file)")
     return mat
 
 
@@ -585,7 +630,9 @@ def read_vmt(
     warnings: list[str] = []
     loader = _Loader(fs, prof, warnings)
     if data is None:
+        _check_size(path.stat().st_size, display)
         data = path.read_bytes()
+    _check_size(len(data), display)
     engine_path = _engine_path_of(path)
     doc = loader.document(data, display)
     root = loader.root_of(doc, engine_path)
