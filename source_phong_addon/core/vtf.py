@@ -5,18 +5,19 @@ everything the decoder would trust: the signature, version 7.0–7.5, the header
 size (1..16384), the frame/face/depth/mip counts, the format id, the resource directory (7.3+)
 and that every byte of image data the header claims is present. A file that fails raises
 ``VTFError(path, reason)``. Decoded pixels are at most 16 bytes per texel of the data the file
-holds (float32 RGBA), so the allocation is bounded by the file size (DXT1: 32x the bytes).
+holds (float32 RGBA), so the allocation is bounded by the file size (DXT1: 32x the bytes), and
+by ``MAX_DECODED_BYTES``, checked before the pixels are allocated.
 
 Decoding (``decode``): sourcepp's vtfpp where it is installed (``backend="sourcepp"``: its
-pixel-format conversion runs on the mip-0 bytes ``read_header`` located, in row chunks on a
-few threads), else srctools.vtf (``backend="srctools"``, e.g. macOS where sourcepp has no
-wheel; it is also the independent decoder of the tests; ATI1N/ATI2N, which srctools lacks or
-half-implements, and the float formats, which it reads as metadata only, decode there with
-numpy). 8-bit and block-compressed formats (DXT1/3/5, ATI1N/ATI2N,
-the 8-bit formats, BLUESCREEN) decode through RGBA8888 and are scaled by 1/255; the float and
-16-bit formats (RGBA16161616F, RGBA16161616, R32F, RGB323232F, RGBA32323232F, RG1616F, RG3232F,
-RGBA1010102) decode to float32 directly, HDR values above 1 kept. Alpha stays as stored (VTFs
-hold straight, unpremultiplied alpha).
+pixel-format conversion runs on the mip-0 bytes ``read_header`` located, in row chunks on a few
+threads), else srctools.vtf (``backend="srctools"``, e.g. macOS where sourcepp has no wheel; it
+is also the independent decoder of the tests; ATI1N/ATI2N, which srctools lacks or
+half-implements, the float formats, which it reads as metadata only, and RGBX8888, which it does
+not know, decode there with numpy: both backends decode every format in ``FORMATS``). 8-bit and
+block-compressed formats (DXT1/3/5, ATI1N/ATI2N, the 8-bit formats, BLUESCREEN) decode through
+RGBA8888 and are scaled by 1/255; the float and 16-bit formats (RGBA16161616F, RGBA16161616,
+R32F, RGB323232F, RGBA32323232F, RG1616F, RG3232F, RGBA1010102) decode to float32 directly, HDR
+values above 1 kept. Alpha stays as stored (VTFs hold straight, unpremultiplied alpha).
 
 The result has the shape (frames, faces, H, W, 4): faces is 6 for cubemaps (Source order: right
 +X, left -X, back +Y, front -Y, up +Z, down -Z; the 7.1–7.4 sphere map face is dropped), 1
@@ -51,8 +52,10 @@ from .texture import Texture
 __all__ = [
     "FLAG",
     "FORMATS",
+    "MAX_DECODED_BYTES",
     "MAX_SIZE",
     "VTFError",
+    "check_decoded_size",
     "VTFHeader",
     "decode",
     "have_sourcepp",
@@ -63,6 +66,10 @@ __all__ = [
 MAX_SIZE = 16384  # the engine's largest texture side; anything larger is refused (issue 3 item 5)
 MAX_RESOURCES = 32  # MAX_RSRC_DICTIONARY_ENTRIES in SDK 2013 vtf.h
 MAX_HEADER = 80 + 8 * MAX_RESOURCES + 16  # the 7.3+ header with a full directory, plus padding
+# Decoded float32 RGBA (16 bytes a texel, every frame and face of mip 0) above this is refused
+# before anything is allocated: 2 GiB holds an 8192x8192 texture with 16 frames, or a 4096
+# cubemap with 4; the engine's own limit (16384 per side) would allow 4 GiB a face.
+MAX_DECODED_BYTES = 2 << 30
 
 # VTF flags (SDK 2013 public/vtf/vtf.h). SRGB is bit 6 in that lineage (7.5 CS:GO moved it).
 FLAG = {
@@ -342,6 +349,19 @@ def read_header(data: bytes, path: str = "<vtf>") -> VTFHeader:
     )
 
 
+def check_decoded_size(path: str, width: int, height: int, frames: int = 1, faces: int = 1) -> int:
+    """Bytes of the float32 RGBA image (width x height x frames x faces x 16), checked against
+    ``MAX_DECODED_BYTES`` before it is allocated; raises ``VTFError`` naming the limit."""
+    need = width * height * frames * faces * 16
+    if need > MAX_DECODED_BYTES:
+        raise VTFError(
+            path,
+            f"decoding {width}x{height} x {frames} frame(s) x {faces} face(s) needs {need} bytes of float32 "
+            f"RGBA, more than the limit of {MAX_DECODED_BYTES >> 20} MiB",
+        )
+    return need
+
+
 def have_sourcepp() -> bool:
     try:
         from sourcepp import vtfpp  # noqa: F401
@@ -509,6 +529,18 @@ def _decode_ati(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
                 dst[..., 2] = np.round(z * 255) / np.float32(255)
 
 
+def _decode_raw_rgba8(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
+    """numpy decoder of the 4-byte R, G, B, A/X formats srctools does not know (RGBX8888, ASW)."""
+    h, w = hdr.height, hdr.width
+    for frame in range(hdr.frames):
+        for face in range(out.shape[1]):
+            off = hdr.mip0_offset(frame, face)
+            _rgba8_to_float(memoryview(data)[off : off + w * h * 4], h, w, out[frame, face])
+
+
+_NUMPY_RGBA8 = frozenset({"RGBX8888"})  # formats the srctools path decodes with numpy instead
+
+
 def _decode_srctools(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
     fmt = FORMATS[hdr.format_id]
     if fmt.float:
@@ -516,6 +548,9 @@ def _decode_srctools(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
         return
     if fmt.name in ("ATI1N", "ATI2N"):
         _decode_ati(data, hdr, out)
+        return
+    if fmt.name in _NUMPY_RGBA8:
+        _decode_raw_rgba8(data, hdr, out)
         return
     from srctools import vtf as st_vtf
 
@@ -550,6 +585,7 @@ def decode(data: bytes, path: str = "<vtf>", backend: str = "auto") -> tuple[VTF
     if backend == "auto":
         backend = "sourcepp" if have_sourcepp() else "srctools"
     faces = 6 if hdr.is_cubemap else 1  # the sphere map (7th face) is not used by the engine
+    check_decoded_size(path, hdr.width, hdr.height, hdr.frames, faces)
     out = np.empty((hdr.frames, faces, hdr.height, hdr.width, 4), np.float32)
     if backend == "sourcepp":
         _decode_sourcepp(data, hdr, out)
