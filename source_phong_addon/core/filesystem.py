@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import re
+import struct
 import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -88,6 +89,7 @@ class Located:
 
 class _Mount:
     label: str
+    problems: list[str] = []  # noqa: RUF012 - read-only default; mounts that can fail own a list
 
     def find(self, path: str) -> Located | None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -188,6 +190,9 @@ class _LooseFolder(_Mount):
 
 
 _PACKS: dict[tuple[str, float], object] = {}  # opened VPK directories, shared like the listings
+_VPK_SIGNATURE = 0x55AA1234
+_VPK_IN_DIR = 0x7FFF  # archive index of entries stored in the _dir file itself
+_MAX_PROBLEMS = 20  # problems kept per archive or gameinfo.txt
 
 
 class _Vpk(_Mount):
@@ -200,11 +205,61 @@ class _Vpk(_Mount):
         self._entries: dict[str, str] | None = None  # srctools fallback: lower -> stored name
         self._failed = False
         self._mtime = 0.0
+        self.problems: list[str] = []
+        self._sizes: dict[int, int] = {}  # archive index -> bytes on disk
+        self._check_header()
+
+    def _problem(self, text: str) -> None:
+        if len(self.problems) < _MAX_PROBLEMS:
+            self.problems.append(f"{self.file}: {text}")
+
+    def _check_header(self) -> None:
+        """The directory header against the file's size, read before any archive library sees it
+        (VPK 1: signature, version, tree size; VPK 2 adds four section sizes)."""
+        try:
+            size = os.path.getsize(self.file)
+            with open(self.file, "rb") as f:
+                head = f.read(28)
+        except OSError as exc:
+            self._failed = True
+            self._problem(f"VPK cannot be read ({exc.strerror or exc}); not searched")
+            return
+        if len(head) < 12 or struct.unpack_from("<I", head)[0] != _VPK_SIGNATURE:
+            self._failed = True
+            self._problem("not a VPK directory (bad signature); not searched")
+            return
+        version, tree = struct.unpack_from("<II", head, 4)
+        header = {1: 12, 2: 28}.get(version)
+        if header is None or len(head) < header:
+            self._failed = True
+            self._problem(f"VPK version {version} is not supported (1 or 2); not searched")
+            return
+        claimed = header + tree + (sum(struct.unpack_from("<4I", head, 12)) if version == 2 else 0)
+        if claimed > size:
+            self._failed = True
+            self._problem(f"corrupt VPK: its header claims {claimed} bytes, the file has {size}; not searched")
+
+    def _archive_size(self, index: int) -> int:
+        """Bytes of the archive holding an entry: the _dir file itself (0x7fff) or ``x_NNN.vpk``."""
+        if index not in self._sizes:
+            if index == _VPK_IN_DIR:
+                target = self.file
+            else:
+                stem = self.file.stem[: -len("_dir")] if self.file.stem.lower().endswith("_dir") else self.file.stem
+                target = self.file.with_name(f"{stem}_{index:03d}{self.file.suffix}")
+            try:
+                self._sizes[index] = os.path.getsize(target)
+            except OSError:
+                self._sizes[index] = 0
+        return self._sizes[index]
 
     def refresh(self) -> None:
         self._pack = None
         self._entries = None
         self._failed = False
+        self._sizes.clear()
+        self.problems.clear()
+        self._check_header()
 
     def _open(self):
         if self._pack is not None or self._failed:
@@ -223,8 +278,14 @@ class _Vpk(_Mount):
             with _LISTINGS_LOCK:
                 pack = _PACKS.get(key)
             if pack is None:
-                pack = vpkpp.VPK.open(str(self.file))
+                try:
+                    pack = vpkpp.VPK.open(str(self.file))
+                except Exception as exc:  # noqa: BLE001 - whatever the native reader raises
+                    pack = None
+                    self._problem(f"corrupt VPK ({exc}); not searched")
                 if pack is None:
+                    if not self.problems:
+                        self._problem("corrupt VPK (its directory cannot be read); not searched")
                     self._failed = True
                     return None
                 with _LISTINGS_LOCK:
@@ -237,8 +298,9 @@ class _Vpk(_Mount):
             pack = VPK(str(self.file))
             self._entries = {name.lower(): name for name in pack.filenames()}
             self._pack = pack
-        except Exception:  # noqa: BLE001 - a broken archive is just not a search path
+        except Exception as exc:  # noqa: BLE001 - a broken archive is just not a search path
             self._failed = True
+            self._problem(f"corrupt VPK ({exc}); not searched")
         return self._pack
 
     def _has(self, pack, path: str) -> bool:
@@ -258,8 +320,25 @@ class _Vpk(_Mount):
             return None
         if self._entries is not None:  # pragma: no cover - srctools fallback
             name = self._entries.get(path)
-            return None if name is None else pack[name].read()
+            if name is None:
+                return None
+            info = pack[name]
+            if not self._fits(path, len(info.start_data) + info.arch_len, info.arch_index):
+                return None
+            return info.read()
+        entry = pack.find_entry(path)
+        if entry is None or not self._fits(path, entry.length, entry.archive_index):
+            return None
         return pack.read_entry(path)
+
+    def _fits(self, path: str, length: int, index: int) -> bool:
+        """An entry's length against the bytes that can hold it (the directory, for preload
+        data, and its archive), so that a 2 KB file cannot make the reader allocate gigabytes."""
+        room = self._archive_size(_VPK_IN_DIR) + (self._archive_size(index) if index != _VPK_IN_DIR else 0)
+        if length > room:
+            self._problem(f"entry {path!r} claims {length} bytes, more than its archive holds ({room}); skipped")
+            return False
+        return True
 
 
 def _dir_vpk(path: Path) -> Path:
@@ -289,33 +368,52 @@ def _ci_path(base: Path, rel: str) -> Path:
     return cur
 
 
-def _read_gameinfo(gameinfo: Path) -> list[tuple[str, str]]:
-    """The (key, value) SearchPaths entries of a gameinfo.txt, in file order."""
-    from srctools.keyvalues import Keyvalues
+def _read_gameinfo(gameinfo: Path, problems: list[str]) -> list[tuple[str, str]]:
+    """The (key, value) SearchPaths entries of a gameinfo.txt, in file order.
 
-    with open(gameinfo, encoding="utf-8", errors="replace") as f:
-        # allow_escapes=False: backslashes in paths are literal, as in the engine.
-        root = Keyvalues.parse(f, str(gameinfo), allow_escapes=False)
-    info = root.find_key("GameInfo", or_blank=True)
-    fsys = info.find_key("FileSystem", or_blank=True)
+    Read with the engine's KeyValues reader (``core.keyvalues``: no escapes, backslashes in paths
+    literal). A file that cannot be read, is not text, or has no ``GameInfo`` block adds a
+    problem and no search paths; syntax problems the reader survives add one problem.
+    """
+    from .keyvalues import VMTSyntaxError, decode, parse
+
+    try:
+        doc = parse(decode(gameinfo.read_bytes()), str(gameinfo))
+    except OSError as exc:
+        problems.append(f"{gameinfo}: cannot be read ({exc.strerror or exc}); no search paths from it")
+        return []
+    except VMTSyntaxError as exc:
+        problems.append(f"{exc}; no search paths from this gameinfo.txt")
+        return []
+    if doc.diagnostics:
+        problems.append(
+            f"{gameinfo}: {len(doc.diagnostics)} syntax problem(s), the first: {doc.diagnostics[0].location()}"
+            f"{doc.diagnostics[0].message}; search paths read as far as they go"
+        )
+    info = next((r for r in doc.roots if r.name == "gameinfo"), None)
+    if info is None:
+        problems.append(f"{gameinfo}: no 'GameInfo' block; no search paths from it")
+        return []
     entries: list[tuple[str, str]] = []
-    for block in fsys.find_all("SearchPaths"):
-        if not block.has_children():
+    for fsys in info.children:
+        if fsys.name != "filesystem":
             continue
-        for kv in block:
-            if not kv.has_children():
-                entries.append((kv.real_name, kv.value))
+        for block in fsys.children:
+            if block.name != "searchpaths" or not block.is_block:
+                continue
+            entries.extend((kv.key, kv.value) for kv in block.children if not kv.is_block)  # type: ignore[misc]
+        break  # find_key: the first FileSystem block
     return entries
 
 
-def _game_mounts(game_dir: Path) -> list[_Mount]:
+def _game_mounts(game_dir: Path, problems: list[str]) -> list[_Mount]:
     """Expand a game folder's gameinfo.txt SearchPaths into mounts (engine order)."""
     gameinfo = _ci_path(game_dir, "gameinfo.txt")
     if not gameinfo.is_file():
         raise FileNotFoundError(f"{game_dir}: no gameinfo.txt")
     base = game_dir.parent  # the engine's base dir (where hl2.exe lives)
     mounts: list[_Mount] = []
-    for key, value in _read_gameinfo(gameinfo):
+    for key, value in _read_gameinfo(gameinfo, problems):
         ids = {p.strip().lower() for p in key.split("+")}
         if "game" not in ids:  # platform, gamebin, mod-only ids are not material paths
             continue
@@ -362,14 +460,14 @@ def _folder_mounts(folder: Path) -> list[_Mount]:
     return mounts
 
 
-def _root_mounts(root: Path) -> list[_Mount]:
+def _root_mounts(root: Path, problems: list[str]) -> list[_Mount]:
     """One ``roots`` entry: materials folder, game/mod folder, VPK, or gameinfo.txt."""
     if root.suffix.lower() == ".vpk" and not root.is_file() and _dir_vpk(root).is_file():
         return [_Vpk(_dir_vpk(root))]  # "pak01.vpk" names the archive "pak01_dir.vpk"
     if root.is_file():
         name = root.name.lower()
         if name == "gameinfo.txt":
-            return _game_mounts(root.parent)
+            return _game_mounts(root.parent, problems)
         if name.endswith(".vpk"):
             return [_Vpk(_dir_vpk(root))]
         raise ValueError(f"{root}: a search root must be a folder, a *_dir.vpk or a gameinfo.txt")
@@ -379,7 +477,7 @@ def _root_mounts(root: Path) -> list[_Mount]:
     if root.name.lower() == "materials" and "materials" not in listing:
         return [_LooseFolder(root, prefix="materials/")]
     if "gameinfo.txt" in listing and "materials" not in listing:
-        return _game_mounts(root)
+        return _game_mounts(root, problems)
     return [_LooseFolder(root)]
 
 
@@ -388,13 +486,14 @@ class GameFileSystem:
 
     def __init__(self, roots: Sequence[str | Path] = (), game: str | Path | None = None) -> None:
         self.mounts: list[_Mount] = []
+        self._problems: list[str] = []  # gameinfo.txt problems found while mounting
         for root in roots:
-            self._add(_root_mounts(Path(root)))
+            self._add(_root_mounts(Path(root), self._problems))
         if game is not None:
             game = Path(game)
             if game.is_file():
                 game = game.parent
-            self._add(_game_mounts(game))
+            self._add(_game_mounts(game, self._problems))
 
     def _add(self, mounts: list[_Mount]) -> None:
         seen = {(type(m), m.label, getattr(m, "prefix", "")) for m in self.mounts}
@@ -417,7 +516,17 @@ class GameFileSystem:
                 break
         rest = cls(roots, game)
         fs._add(rest.mounts)
+        fs._problems.extend(rest._problems)
         return fs
+
+    @property
+    def warnings(self) -> list[str]:
+        """Search paths that could not be used, each once: a broken or binary gameinfo.txt, a
+        corrupt VPK (found when it is mounted or first opened), an entry larger than its archive."""
+        out = list(self._problems)
+        for m in self.mounts:
+            out.extend(p for p in m.problems if p not in out)
+        return out
 
     @property
     def search_paths(self) -> list[str]:

@@ -627,7 +627,8 @@ def read_vmt(
     prof = get_profile(profile)
     path = Path(path)
     display = str(path)
-    warnings: list[str] = []
+    # search paths that could not be mounted (broken gameinfo.txt, corrupt VPK) are named, not dropped
+    warnings: list[str] = [f"search path: {w}" for w in getattr(fs, "warnings", ())]
     loader = _Loader(fs, prof, warnings)
     if data is None:
         _check_size(path.stat().st_size, display)
