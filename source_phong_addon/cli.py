@@ -2,7 +2,10 @@
 
 Each subcommand lives in ``source_phong_addon/commands/<name>.py`` and provides
 ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
-Exit codes: 0 ok, 1 failed, 2 bad usage.
+Exit codes: 0 ok, 1 failed, 2 bad usage, 130 interrupted (SIGINT, Ctrl-C), 143 terminated
+(SIGTERM), 141 the reader of our output went away (``| head``). Bad input and output errors
+(``SourcePhongError``, ``OSError``) end as one ``source-phong CMD: error: ...`` line, never a
+traceback; an interruption as one ``interrupted`` line.
 """
 
 from __future__ import annotations
@@ -10,10 +13,15 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
+import os
+import signal
 import sys
 from collections.abc import Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_SIGINT, EXIT_PIPE, EXIT_SIGTERM = 128 + 2, 128 + 13, 128 + 15
+WORKER_ENV = "SOURCE_PHONG_WORKER"  # set in --jobs workers: the parent reports interruptions
 
 # In the order the pipeline runs; a command whose module does not exist yet is not offered.
 COMMANDS = ("inspect", "reference", "render", "compare", "report", "import")
@@ -21,6 +29,36 @@ COMMANDS = ("inspect", "reference", "render", "compare", "report", "import")
 
 class UsageError(Exception):
     """Bad command-line usage discovered after parsing (exit code 2)."""
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that ``finally`` blocks clean up (exit 143).
+
+    A BaseException like KeyboardInterrupt: ``except Exception`` in a batch does not swallow it.
+    """
+
+
+def _on_sigterm(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+    raise Terminated()
+
+
+def finite_json(payload: object) -> tuple[object, int]:
+    """``payload`` with every non-finite float written as a string ("inf", "-inf", "nan"):
+    JSON has no such numbers (``Infinity`` is not JSON). Returns (payload, how many)."""
+    count = 0
+
+    def walk(x: object) -> object:
+        nonlocal count
+        if isinstance(x, float) and not math.isfinite(x):
+            count += 1
+            return "nan" if x != x else ("inf" if x > 0 else "-inf")
+        if isinstance(x, dict):
+            return {k: walk(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [walk(v) for v in x]
+        return x
+
+    return walk(payload), count
 
 
 def _command_module(name: str):
@@ -55,23 +93,74 @@ def build_parser() -> argparse.ArgumentParser:
 def emit(args: argparse.Namespace, payload: object, text: str) -> None:
     """Print ``payload`` as JSON with --json, else the human-readable ``text``."""
     if getattr(args, "json", False):
-        json.dump(payload, sys.stdout, indent=2, sort_keys=False, default=str)
+        payload, bad = finite_json(payload)
+        if bad:
+            note = f"{bad} non-finite number(s) written as the strings \"inf\", \"-inf\" or \"nan\""
+            if isinstance(payload, dict) and isinstance(payload.get("warnings"), list):
+                payload["warnings"].append(note)
+            else:
+                sys.stderr.write(f"source-phong: warning: {note}\n")
+        json.dump(payload, sys.stdout, indent=2, sort_keys=False, default=str, allow_nan=False)
         sys.stdout.write("\n")
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from .core.errors import SourcePhongError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    previous = None
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        try:
+            previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        except ValueError:  # not the main thread (an embedding host): leave signals alone
+            previous = None
+    worker = bool(os.environ.get(WORKER_ENV))
     try:
         return int(args._run(args))
     except UsageError as exc:
         parser.exit(EXIT_USAGE, f"source-phong {args.command}: error: {exc}\n")
+    except KeyboardInterrupt:
+        if not worker:
+            _stderr(f"source-phong {args.command}: interrupted\n")
+        return EXIT_SIGINT
+    except Terminated:
+        if not worker:
+            _stderr(f"source-phong {args.command}: terminated\n")
+        return EXIT_SIGTERM
+    except BrokenPipeError:
+        _quiet_stdout()
+        return EXIT_PIPE
+    except (SourcePhongError, OSError) as exc:
+        _stderr(f"source-phong {args.command}: error: {exc}\n")
+        return EXIT_FAILED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return EXIT_FAILED  # pragma: no cover - parser.exit raises
+
+
+def _stderr(text: str) -> None:
+    try:
+        sys.stderr.write(text)
+        sys.stderr.flush()
+    except (OSError, ValueError):  # stderr closed too: nothing left to tell
+        pass
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the interpreter's final flush is silent."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 def run() -> None:
@@ -84,11 +173,19 @@ def exit_process(code: int) -> None:
     Python class was registered, turning a good run into exit 139: leave before that teardown."""
     bpy = sys.modules.get("bpy")
     if bpy is not None and tuple(bpy.app.version) < (4, 3, 0):
-        import os
-
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
         os._exit(code)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _quiet_stdout()
+        code = code or EXIT_PIPE
+    except (OSError, ValueError):
+        pass
     sys.exit(code)
 
 

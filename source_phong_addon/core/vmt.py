@@ -23,6 +23,7 @@ Follows [LEAK] ``materialsystem/cmaterial.cpp`` (see ``reference/vmt_semantics.m
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -228,6 +229,11 @@ def parse_vector(s: str) -> tuple[tuple[float, float, float, float], int, str | 
     return (vals[0], vals[1], vals[2], vals[3]), count, warning
 
 
+# atof of a number beyond float range is +-inf, as in the engine; worth saying, since the shader
+# then computes with it (and JSON output shows it as null, docs/inspect.md)
+_NOT_FINITE = "the number is beyond float range (infinite)"
+
+
 def parse_value(raw: str) -> tuple[VarValue | None, str | None]:
     """``CreateMaterialVarFromKeyValue``: (value or None when no variable is created, warning)."""
     if raw == "":
@@ -242,9 +248,11 @@ def parse_value(raw: str) -> tuple[VarValue | None, str | None]:
         if parsed is None:
             return None, f"cannot parse the vector {raw!r}: a component is not a number; the variable is dropped"
         vec, count, warning = parsed
+        if warning is None and not all(math.isfinite(c) for c in vec[:count]):
+            warning = _NOT_FINITE
         return VarValue(raw, "vector", vec, count, _c_int(vec[0])), warning
     x, _ = c_atof(raw)
-    return VarValue(raw, "string", (x, x, x, x), 1, _c_int(x)), None
+    return VarValue(raw, "string", (x, x, x, x), 1, _c_int(x)), None if math.isfinite(x) else _NOT_FINITE
 
 
 def normalise_texture_path(raw: str) -> str:
