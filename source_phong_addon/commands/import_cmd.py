@@ -1,16 +1,234 @@
-"""``source-phong import PATHS... --out library.blend``: batch import into a .blend library."""
+"""``source-phong import PATHS... --out library.blend``: batch import into a .blend library.
+
+Outputs are atomic: the library and every saved texture are written to a hidden temporary file
+in the target folder (``.NAME.PID.tmp...``) and renamed into place, so a kill at any point leaves
+the previous outputs intact; temporaries of a process that died are removed by the next run.
+``--out`` is checked before the batch runs: it must name a ``.blend`` file that is not an input,
+is either new or a library this command wrote (``LIBRARY_MARKER`` in the file), in a folder we can
+write to. ``--jobs`` is capped at the CPU count; workers die with the parent.
+"""
 
 from __future__ import annotations
 
 import argparse
+import mmap
 import os
+import shutil
+import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from ..cli import EXIT_FAILED, EXIT_OK, UsageError, emit
+from ..cli import EXIT_FAILED, EXIT_OK, WORKER_ENV, UsageError, emit
+from ..core.errors import SourcePhongError
+
+# A scene property on every library this command writes: --out overwrites only files holding it.
+LIBRARY_MARKER = "source_phong_library"
+MIN_FREE_BYTES = 16 << 20  # less free space than this in the --out folder is refused up front
+_KILL_AT = "SOURCE_PHONG_TEST_KILL_AT"  # tests: "stage[:SIGNAL]" makes this process signal itself there
+
+
+class OutputError(SourcePhongError):
+    """The library or its textures cannot be written (named with the path and the reason)."""
+
+
+def _stage(name: str) -> None:
+    """A point the kill-at-stage tests can stop the process at (``SOURCE_PHONG_TEST_KILL_AT``)."""
+    want = os.environ.get(_KILL_AT)
+    if not want:
+        return
+    stage, _, sig = want.partition(":")
+    if stage == name:
+        os.kill(os.getpid(), getattr(signal, sig or "SIGKILL"))
+        time.sleep(5)  # a handled signal is delivered between bytecodes; a fatal one never returns
+
+
+def cpu_count() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return max(1, os.cpu_count() or 1)
+
+
+def is_library(path: Path) -> bool:
+    """A .blend this command wrote: an uncompressed .blend holding ``LIBRARY_MARKER``."""
+    try:
+        with open(path, "rb") as f:
+            if f.read(7) != b"BLENDER":
+                return False  # not a .blend, or compressed (re-saved by hand): not ours to replace
+            if os.fstat(f.fileno()).st_size == 0:
+                return False
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+                return m.find(LIBRARY_MARKER.encode()) >= 0
+    except (OSError, ValueError):
+        return False
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale(folder: Path, prefix: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Remove our ``.NAME.PID.tmp*`` temporaries (names starting ``prefix``, ending in one of
+    ``suffixes`` if given) left by processes that no longer run (a kill -9, a power cut)."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(prefix) or (suffixes and not name.endswith(suffixes)):
+            continue
+        parts = name[len(prefix):].split(".")
+        pid = next((int(parts[i]) for i in range(len(parts) - 1)
+                    if parts[i].isdigit() and len(parts[i]) <= 10 and parts[i + 1].startswith("tmp")), None)
+        if pid is None or pid == os.getpid() or _pid_alive(pid):
+            continue
+        target = folder / name
+        try:
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            else:
+                target.unlink()
+        except OSError:
+            pass
+
+
+def _temp_name(target: Path, suffix: str = "") -> Path:
+    return target.with_name(f".{target.name}.{os.getpid()}.tmp{suffix or target.suffix}")
+
+
+def write_atomic(target: Path, data: bytes) -> None:
+    """``target`` gets ``data`` whole or keeps what it had: a temporary beside it, renamed."""
+    tmp = _temp_name(target)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def check_out(out: Path, inputs: list[Path], textures: str = "pack") -> None:
+    """Everything about ``--out`` that can be checked before the batch runs."""
+    raw = str(out)
+    if not raw.strip() or raw == ".":
+        raise UsageError("--out is empty: name the .blend file to write")
+    if out.is_dir():
+        raise UsageError(f"--out {out} names a folder: name the .blend file to write in it")
+    if out.suffix.lower() != ".blend":
+        raise UsageError(f"--out {out}: the library is a .blend file (name it NAME.blend)")
+    target = out.resolve()
+    for f in inputs:
+        if f.resolve() == target:
+            raise UsageError(f"--out {out} is one of the input files; refusing to overwrite it")
+    if out.exists() or out.is_symlink():
+        if not out.is_file():
+            raise UsageError(f"--out {out} exists and is not a regular file; refusing to overwrite it")
+        if not is_library(out):
+            raise UsageError(
+                f"--out {out} exists and is not a library this command wrote; refusing to overwrite it "
+                "(remove it or choose another name)"
+            )
+    folder = target.parent
+    if textures == "save":
+        tex_folder = folder / f"{out.stem}_textures"
+        for f in inputs:
+            if f.resolve().parent == tex_folder:
+                raise UsageError(f"--textures save writes into {tex_folder}, which holds the input {f}")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the folder for --out: {exc.strerror or exc}", str(folder)) from None
+    if not folder.is_dir():
+        raise OutputError("the folder for --out is not a folder", str(folder))
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{out.name}.{os.getpid()}.tmp", dir=folder)
+        try:
+            os.write(fd, b"\0")
+        finally:
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"cannot write in the folder of --out: {exc.strerror or exc}", str(folder)) from None
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = MIN_FREE_BYTES
+    if free < MIN_FREE_BYTES:
+        raise OutputError(f"only {free} bytes free in the folder of --out (at least {MIN_FREE_BYTES} needed)",
+                          str(folder))
+    clean_stale(folder, f".{out.name}.")
+    if textures == "save":
+        clean_stale(folder / f"{out.stem}_textures", ".", (".tmp.png", ".tmp.exr"))
+
+
+def _mark_library() -> None:
+    import bpy
+
+    for scene in bpy.data.scenes:
+        scene[LIBRARY_MARKER] = 1
+
+
+def _diagnose(folder: Path, exc: BaseException) -> str:
+    """Why a write failed, in plain words: Blender's own message often names the wrong cause
+    (a full disk or a file-size limit reported as "No such file or directory")."""
+    said = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if soft != resource.RLIM_INFINITY:
+            return f"the file-size limit (ulimit -f) is {soft} bytes (Blender said: {said})"
+    except (ImportError, OSError, ValueError):
+        pass
+    try:
+        free = shutil.disk_usage(folder).free
+        if free < MIN_FREE_BYTES:
+            return f"the disk is full ({free} bytes free) (Blender said: {said})"
+    except OSError:
+        pass
+    if not os.access(folder, os.W_OK):
+        return f"the folder {folder} is read-only (Blender said: {said})"
+    return said
+
+
+def save_library(out: Path) -> None:
+    """Save the open session as ``out``: a temporary .blend in the same folder (so relative image
+    paths stay right), renamed into place. If it cannot be written, the batch's work is saved in
+    the system temporary folder instead and the error names that file."""
+    import bpy
+
+    _mark_library()
+    tmp = _temp_name(out)
+    try:
+        try:
+            _stage("library-start")
+            result = bpy.ops.wm.save_as_mainfile(filepath=str(tmp), compress=False)
+            if "FINISHED" not in result or not tmp.is_file():
+                raise OSError(f"Blender did not write the file ({', '.join(result)})")
+            _stage("library-written")
+            os.replace(tmp, out)
+        except (OSError, RuntimeError) as exc:
+            reason = _diagnose(out.resolve().parent, exc)
+            rescue = Path(tempfile.gettempdir()) / f"{out.stem}-recovered-{os.getpid()}.blend"
+            try:
+                bpy.ops.wm.save_as_mainfile(filepath=str(rescue), compress=False)
+                kept = f"; the batch's work is saved in {rescue}"
+            except (OSError, RuntimeError):
+                kept = ""
+            raise OutputError(f"cannot write the library: {reason}{kept}", str(out)) from None
+    finally:
+        tmp.unlink(missing_ok=True)
+        Path(str(tmp) + "@").unlink(missing_ok=True)  # Blender's own temporary, if a failure left it
 
 HELP = "import VMT files or whole folders into a .blend library (materials, shared node groups, images)"
 
@@ -74,7 +292,13 @@ def run(args: argparse.Namespace) -> int:
     k, n = parse_shard(args.shard)
     if args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
-    files = shard_of(collect(args.paths), k, n)
+    if args.jobs > cpu_count():
+        if not args.quiet:
+            sys.stderr.write(f"--jobs {args.jobs} capped at {cpu_count()} (the CPU count)\n")
+        args.jobs = cpu_count()
+    all_files = collect(args.paths)
+    check_out(args.out, all_files, args.textures)
+    files = shard_of(all_files, k, n)
     if args.jobs > 1 and len(files) > 1:
         summary = _run_parallel(args, files)
     else:
@@ -110,10 +334,11 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
             result.material.use_fake_user = True  # a library keeps materials nobody uses yet
             imported += 1
             warnings += len(result.warnings)
+            if imported == 1:
+                _stage("batch")
     progress(len(files), len(files), "", args.quiet)
     _store_images(args.out, args.textures)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+    save_library(args.out)
     seconds = time.perf_counter() - t0
     return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
             "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0}
@@ -132,18 +357,30 @@ def _store_images(out: Path, how: str) -> None:
             if image.packed_file is None:
                 image.pack()
             continue
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the textures folder: {exc.strerror or exc}", str(folder)) from None
         name = bpy.path.clean_name(image.name)
-        if image.packed_file is not None and image.source == "FILE":  # a packed PNG (blender.images)
-            target = folder / (name + ".png")
-            target.write_bytes(image.packed_file.data)
-            image.unpack(method="REMOVE")
-        else:
-            is_float = image.is_float
-            image.file_format = "OPEN_EXR" if is_float else "PNG"
-            target = folder / (name + (".exr" if is_float else ".png"))
-            image.filepath_raw = str(target)
-            image.save()
+        try:
+            if image.packed_file is not None and image.source == "FILE":  # a packed PNG (blender.images)
+                target = folder / (name + ".png")
+                write_atomic(target, image.packed_file.data)
+                image.unpack(method="REMOVE")
+            else:
+                is_float = image.is_float
+                image.file_format = "OPEN_EXR" if is_float else "PNG"
+                target = folder / (name + (".exr" if is_float else ".png"))
+                tmp = _temp_name(target)
+                image.filepath_raw = str(tmp)
+                try:
+                    image.save()
+                    _stage("texture-written")
+                    os.replace(tmp, target)
+                finally:
+                    tmp.unlink(missing_ok=True)
+        except (OSError, RuntimeError) as exc:
+            raise OutputError(f"cannot save texture {image.name!r}: {exc}", str(folder)) from None
         image.filepath = bpy.path.relpath(str(target), start=str(out.parent.resolve()))
 
 
@@ -153,8 +390,10 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
 
     t0 = time.perf_counter()
     jobs = min(args.jobs, len(files))
-    with tempfile.TemporaryDirectory() as tmp:
-        procs = []
+    # the shards live beside the library (same disk; a dead run's folder is cleaned by the next)
+    tmp = tempfile.mkdtemp(prefix=f".{args.out.name}.{os.getpid()}.tmp", dir=args.out.resolve().parent)
+    procs: list[tuple[Path, subprocess.Popen]] = []
+    try:
         for j in range(jobs):
             part = Path(tmp) / f"part{j}.blend"
             cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
@@ -164,7 +403,11 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
                 cmd += ["--root", str(r)]
             if args.game:
                 cmd += ["--game", str(args.game)]
-            procs.append((part, subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=dict(os.environ))))
+            procs.append((part, subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, text=True, env={**os.environ, WORKER_ENV: "1"},
+                start_new_session=True,  # Ctrl-C reaches the parent only; it stops the workers
+                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)))
+        _stage("workers")
         import json
 
         parts = []
@@ -180,8 +423,10 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         for mat in bpy.data.materials:
             mat.use_fake_user = True
         _store_images(args.out, args.textures)
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+        save_library(args.out)
+    finally:
+        _stop(procs)
+        shutil.rmtree(tmp, ignore_errors=True)
     seconds = time.perf_counter() - t0
     summaries = [s for _, s in parts if s]
     failed = [f for s in summaries for f in s["failed"]]
@@ -190,6 +435,33 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     return {"out": str(args.out), "total": len(files), "imported": imported,
             "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
             "materials_per_s": imported / seconds if seconds else 0.0}
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the forked child
+    """Linux: the worker gets SIGTERM when the parent dies, however it dies (prctl PDEATHSIG)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _stop(procs: list[tuple[Path, subprocess.Popen]]) -> None:
+    """Workers still running (the parent was interrupted or failed): SIGTERM, then SIGKILL."""
+    running = [p for _, p in procs if p.poll() is None]
+    for p in running:
+        p.terminate()
+    deadline = time.monotonic() + 10
+    for p in running:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    for _, p in procs:
+        if p.stdout is not None:
+            p.stdout.close()
 
 
 def _merge_duplicates() -> None:
