@@ -101,28 +101,33 @@ def import_vmt(
 
     key = material_key(path)  # once: resolving a deep path costs a system call per component
     old = _imported_as(key)
-    if mode == "SOURCE":
-        mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
-    else:
-        from .nodes.blender_lit import build_blender_lit
+    mark = _high_water()
+    try:  # all or nothing: a material that fails leaves no material, group or image behind
+        if mode == "SOURCE":
+            mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+        else:
+            from .nodes.blender_lit import build_blender_lit
 
-        engine = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
-        mat = build_blender_lit(material, textures, engine=engine, name=name)
-    fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
-    warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
-    if old is not None:
+            engine = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
+            mat = build_blender_lit(material, textures, engine=engine, name=name)
+        fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
+        warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
+        record(mat, path, material, warnings, key)
+        mat["source_phong_mode"] = mode
+        if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
+            mat.source_phong.mode = mode
+        if asset and mode == "SOURCE":
+            from .assets import mark_group_asset
+
+            mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)
+    except BaseException:
+        _rollback(mark)
+        raise
+    if old is not None:  # only once the new one is complete: its users move over
         old_name = old.name
         old.user_remap(mat)
         bpy.data.materials.remove(old)
         mat.name = old_name
-    record(mat, path, material, warnings, key)
-    mat["source_phong_mode"] = mode
-    if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
-        mat.source_phong.mode = mode
-    if asset and mode == "SOURCE":
-        from .assets import mark_group_asset
-
-        mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)
     if assign:
         for obj in context.selected_objects:
             if obj.type == "MESH":
@@ -131,6 +136,30 @@ def import_vmt(
                 else:
                     obj.data.materials.append(mat)
     return ImportResult(mat, material, warnings, updated=old is not None)
+
+
+_TRANSACTION = ("materials", "node_groups", "images")  # what building a material creates
+
+
+def _high_water() -> int:
+    """The newest ``session_uid`` among what an import creates (IDs get increasing uids)."""
+    import numpy as np
+
+    mark = 0
+    for name in _TRANSACTION:
+        coll = getattr(bpy.data, name)
+        if len(coll):
+            buf = np.empty(len(coll), np.int64)
+            coll.foreach_get("session_uid", buf)
+            mark = max(mark, int(buf.max()))
+    return mark
+
+
+def _rollback(mark: int) -> None:
+    """Remove every material, node group and image created after ``mark``."""
+    doomed = [b for name in _TRANSACTION for b in getattr(bpy.data, name) if b.session_uid > mark]
+    if doomed:
+        bpy.data.batch_remove(doomed)
 
 
 def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str],
@@ -171,9 +200,13 @@ def prefetch(paths: Iterable[Path], *, roots: Sequence[str | Path] = (), game: s
     it builds the nodes of this material (``load`` is bpy-free; only this thread calls it)."""
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="ingest") as pool:
         queue: deque[tuple[Path, Future]] = deque()
-        for path in paths:
-            queue.append((path, pool.submit(load, path, roots=roots, game=game, profile=profile)))
-            if len(queue) > ahead:
+        try:
+            for path in paths:
+                queue.append((path, pool.submit(load, path, roots=roots, game=game, profile=profile)))
+                if len(queue) > ahead:
+                    yield queue.popleft()
+            while queue:
                 yield queue.popleft()
-        while queue:
-            yield queue.popleft()
+        finally:  # the caller stopped (an error, Ctrl-C): files not started are not loaded
+            for _, future in queue:
+                future.cancel()

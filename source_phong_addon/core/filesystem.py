@@ -207,6 +207,7 @@ class _Vpk(_Mount):
         self._mtime = 0.0
         self.problems: list[str] = []
         self._sizes: dict[int, int] = {}  # archive index -> bytes on disk
+        self._tree_size = 0
         self._check_header()
 
     def _problem(self, text: str) -> None:
@@ -234,6 +235,7 @@ class _Vpk(_Mount):
             self._failed = True
             self._problem(f"VPK version {version} is not supported (1 or 2); not searched")
             return
+        self._tree_size = tree
         claimed = header + tree + (sum(struct.unpack_from("<4I", head, 12)) if version == 2 else 0)
         if claimed > size:
             self._failed = True
@@ -290,6 +292,8 @@ class _Vpk(_Mount):
                     return None
                 with _LISTINGS_LOCK:
                     _PACKS[key] = pack
+            if not pack.get_entry_count() and self._tree_size > 0:
+                self._problem("corrupt VPK: its directory lists no files; nothing found in it")
             self._pack = pack
             return pack
         try:  # pragma: no cover - only where sourcepp has no wheel
