@@ -20,6 +20,9 @@ expression and the engine's two loops) and follows ``tier1/KeyValues.cpp`` (SDK 
 - ``LoadFromBuffer``: root keys ``name [cond] { ... }``, ``#include`` / ``#base`` directives.
 - A UTF-8 BOM is dropped; a UTF-16 LE BOM decodes the file as UTF-16 (as the engine does);
   the text ends at a NUL byte (the engine's buffer is NUL-terminated).
+- Not in the engine: data that is not text (mostly control bytes or undecodable, e.g. a VTF or
+  random bytes) is refused; LF, CRLF and CR alone all end a line; and the budgets below
+  (``MAX_TOKENS``, ``MAX_KEYS``, ``MAX_DIAGNOSTICS``) bound time and memory per file.
 
 Conditions are *kept* on the nodes, not evaluated here: ``vmt.evaluate_conditional`` does that
 for a profile. Every problem becomes a ``VMTSyntaxError`` in ``KVDocument.diagnostics`` (the
@@ -124,15 +127,13 @@ class KVDocument:
 
 
 def decode(data: bytes) -> str:
-    """Bytes of a KeyValues file to text: BOMs handled, cut at NUL, undecodable bytes replaced."""
+    """Bytes of a KeyValues file to text: BOMs handled, undecodable bytes replaced. ``parse``
+    ends the text at the first NUL (after looking past it for binary data)."""
     if data[:2] == b"\xff\xfe":
-        text = data[2:].decode("utf-16-le", errors="replace")
-    else:
-        if data[:3] == b"\xef\xbb\xbf":
-            data = data[3:]
-        text = data.decode("utf-8", errors="replace")
-    nul = text.find("\x00")
-    return text if nul < 0 else text[:nul]
+        return data[2:].decode("utf-16-le", errors="replace")
+    if data[:3] == b"\xef\xbb\xbf":
+        data = data[3:]
+    return data.decode("utf-8", errors="replace")
 
 
 class _Tokens:
@@ -268,8 +269,10 @@ class _Summary(VMTSyntaxError):
 
 
 def _refuse_binary(text: str, path: str) -> None:
-    """A KeyValues file is text: refuse data whose start is mostly control bytes or undecodable."""
-    sample = text[:_BINARY_SAMPLE]
+    """A KeyValues file is text: refuse data whose start is mostly control bytes (NUL included,
+    but not NUL padding at the end) or undecodable. A VTF, a PNG or random bytes are refused;
+    a VMT with a stray control character or a Latin-1 comment is not."""
+    sample = text.rstrip("\x00")[:_BINARY_SAMPLE]
     bad = _BINARY.findall(sample)
     if bad and len(bad) * 10 > len(sample):
         first = _BINARY.search(sample).start()
@@ -337,9 +340,12 @@ def parse(text: str, path: str = "<string>", *, strict: bool = False) -> KVDocum
     Line ends may be LF, CRLF or CR alone (old Mac editors): each counts as one line. Binary
     data and files beyond the budgets above raise ``VMTSyntaxError``.
     """
+    _refuse_binary(text, path)
+    nul = text.find("\x00")  # the engine's buffer is NUL-terminated
+    if nul >= 0:
+        text = text[:nul]
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
-    _refuse_binary(text, path)
     doc = KVDocument(path)
     toks = _Tokens(text, path, doc.diagnostics)
     while True:

@@ -42,7 +42,9 @@ def test_utf8_bom_and_utf16():
 
 
 def test_nul_ends_the_text():
-    assert decode(b"A { $a 1 }\x00 garbage {{{") == "A { $a 1 }"
+    doc = parse(decode(b"A { $a 1 }\x00 garbage {{{"), "x.vmt")
+    assert [(r.key, [(c.key, c.value) for c in r.children]) for r in doc.roots] == [("A", [("$a", "1")])]
+    assert not doc.diagnostics
 
 
 def test_several_keys_on_one_line_and_brace_on_the_name_line():
