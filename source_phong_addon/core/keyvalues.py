@@ -43,8 +43,8 @@ MAX_DEPTH = 64  # deeper nesting is refused outright (no VMT needs more than ~4)
 # Budgets per file. Real materials hold tens of keys and hundreds of tokens; the limits are far
 # above that and keep time and memory linear in, and bounded by, the file (a megabyte of ``{}``
 # pairs or of duplicate keys is refused in well under a second instead of costing gigabytes).
-MAX_TOKENS = 500_000  # tokens read before the file is refused
-MAX_KEYS = 100_000  # keys and blocks (every level together) before the file is refused
+MAX_TOKENS = 1 << 18  # tokens read before the file is refused
+MAX_KEYS = 1 << 15  # keys and blocks (every level together) before the file is refused
 MAX_DIAGNOSTICS = 100  # problems listed per file; the rest are counted in one summary line
 _BINARY_SAMPLE = 4096  # characters looked at to tell text from binary data
 _BINARY = re.compile("[\x00-\x08\x0e-\x1f\x7f\ufffd]")
