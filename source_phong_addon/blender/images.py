@@ -163,11 +163,16 @@ def cube_atlas(texture: Texture, frame: int = 0) -> Any:
     key = "cube|" + image_key(texture)
     for candidate in _images_by_key(bpy, key):
         return candidate
-    faces = np.asarray(texture.cube_faces[frame % texture.cube_faces.shape[0]], dtype=np.float64)
-    faces = np.nan_to_num(faces, nan=0.0, posinf=3.4e38, neginf=-3.4e38)  # as core.model's _finite_texture
-    if texture.colour_space == "sRGB":
-        faces = np.concatenate([srgb_to_linear(faces[..., :3]), faces[..., 3:]], axis=-1)
-    n, h, w, _ = faces.shape
+    src = texture.cube_faces[frame % texture.cube_faces.shape[0]]
+    n, h, w, _ = src.shape
+    # One float32 copy, filled a face at a time (float64 only for one face's sRGB decode): the
+    # atlas costs its own size, not a multiple of it (same values as decoding all at once).
+    faces = np.empty((n, h, w, 4), np.float32)
+    for f in range(n):
+        face = np.nan_to_num(np.asarray(src[f], dtype=np.float64), nan=0.0, posinf=3.4e38, neginf=-3.4e38)
+        if texture.colour_space == "sRGB":  # as core.model's _finite_texture, then its sRGB decode
+            face[..., :3] = srgb_to_linear(face[..., :3])
+        faces[f] = face
     name = ("cube " + image_name(texture))[-63:]
     img = bpy.data.images.new(name, width=w, height=n * h, alpha=True, float_buffer=True)
     img.colorspace_settings.name = "Non-Color"
@@ -175,7 +180,7 @@ def cube_atlas(texture: Texture, frame: int = 0) -> Any:
     img.alpha_mode = "CHANNEL_PACKED"
     if hasattr(img, "use_half_precision"):
         img.use_half_precision = False
-    img.pixels.foreach_set(np.ascontiguousarray(faces.reshape(n * h, w, 4), dtype=np.float32).ravel())
+    img.pixels.foreach_set(faces.ravel())
     img.update()
     img[KEY] = key
     return img

@@ -28,6 +28,7 @@ from ..core.errors import SourcePhongError
 LIBRARY_MARKER = "source_phong_library"
 MIN_FREE_BYTES = 16 << 20  # less free space than this in the --out folder is refused up front
 _KILL_AT = "SOURCE_PHONG_TEST_KILL_AT"  # tests: "stage[:SIGNAL]" makes this process signal itself there
+_KILL_WORKER = "SOURCE_PHONG_TEST_KILL_WORKER"  # the same, for the --jobs workers
 
 
 class OutputError(SourcePhongError):
@@ -111,6 +112,7 @@ def write_atomic(target: Path, data: bytes) -> None:
     try:
         with open(tmp, "wb") as f:
             f.write(data)
+        _stage("texture-written")
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -403,17 +405,25 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
                 cmd += ["--root", str(r)]
             if args.game:
                 cmd += ["--game", str(args.game)]
+            env = {k: v for k, v in os.environ.items() if k not in (_KILL_AT, _KILL_WORKER)}
+            if os.environ.get(_KILL_WORKER):
+                env[_KILL_AT] = os.environ[_KILL_WORKER]
             procs.append((part, subprocess.Popen(
-                cmd, stdout=subprocess.PIPE, text=True, env={**os.environ, WORKER_ENV: "1"},
+                cmd, stdout=subprocess.PIPE, text=True, env={**env, WORKER_ENV: "1"},
                 start_new_session=True,  # Ctrl-C reaches the parent only; it stops the workers
                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)))
         _stage("workers")
         import json
 
         parts = []
-        for part, proc in procs:
+        for j, (part, proc) in enumerate(procs):
             out, _ = proc.communicate()
-            parts.append((part, json.loads(out[out.index("{"):]) if "{" in out else None))
+            summary = json.loads(out[out.index("{"):]) if "{" in out else None
+            if summary is None:  # died, not a bad input: its share is unknown, keep the old library
+                how = f"signal {-proc.returncode}" if proc.returncode < 0 else f"exit status {proc.returncode}"
+                raise SourcePhongError(f"worker {j + 1} of {jobs} stopped ({how}); the library was not written",
+                                       str(args.out))
+            parts.append((part, summary))
         bpy.ops.wm.read_factory_settings(use_empty=True)
         for part, _ in parts:
             if part.exists():

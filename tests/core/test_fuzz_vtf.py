@@ -146,3 +146,52 @@ def test_tiny_files(n: int):
     for data in SEED_DATA:
         with pytest.raises(VTFError):
             decode(data[:n], "tiny.vtf")
+
+
+# --- VPK directories: the same switch sets the number of mutated archives ----------------------
+
+
+def _vpk_seed(folder: Path) -> tuple[Path, bytes]:
+    from sourcepp import vpkpp
+
+    payload = bytes(range(256)) * 4
+    path = folder / "seed_dir.vpk"
+    pack = vpkpp.VPK.create(str(path))
+    pack.add_entry_from_mem("materials/a.vtf", payload)
+    pack.add_entry_from_mem("materials/b/c.vmt", b"VertexLitGeneric { }")
+    pack.bake("", vpkpp.BakeOptions())
+    return path, payload
+
+
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    derandomize=EXAMPLES <= 300,
+)
+@given(st.data())
+def test_mutated_vpk_reads_bounded_or_warns(tmp_path_factory, data):
+    from source_phong_addon.core.errors import SourcePhongError
+    from source_phong_addon.core.filesystem import GameFileSystem
+
+    folder = tmp_path_factory.mktemp("vpk")
+    seed, payload = _vpk_seed(folder)
+    raw = bytearray(seed.read_bytes())
+    for _ in range(data.draw(st.integers(1, 6))):
+        i = data.draw(st.integers(0, len(raw) - 1))
+        raw[i] = data.draw(st.integers(0, 255))
+    if data.draw(st.booleans()):
+        raw = raw[: data.draw(st.integers(0, len(raw)))]
+    bad = folder / "bad_dir.vpk"
+    bad.write_bytes(bytes(raw))
+    (folder / "bad_000.vpk").write_bytes((folder / "seed_000.vpk").read_bytes())
+    fs = GameFileSystem([bad])
+    archive = (folder / "bad_000.vpk").stat().st_size + len(raw)
+    for name in ("materials/a.vtf", "materials/b/c.vmt"):
+        try:
+            got = fs.read(name)
+        except SourcePhongError:
+            continue
+        assert got is None or len(got) <= archive  # never more than the archive can hold
+    for w in fs.warnings:
+        assert w.startswith(str(bad))
