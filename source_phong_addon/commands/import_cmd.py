@@ -365,9 +365,11 @@ def _store_images(out: Path, how: str) -> None:
             raise OutputError(f"cannot create the textures folder: {exc.strerror or exc}", str(folder)) from None
         name = bpy.path.clean_name(image.name)
         try:
-            if image.packed_file is not None and image.source == "FILE":  # a packed PNG (blender.images)
-                target = folder / (name + ".png")
-                write_atomic(target, image.packed_file.data)
+            if image.packed_file is not None and image.source == "FILE":  # packed (blender.images, a worker)
+                data = image.packed_file.data
+                # a worker's packed float image is OpenEXR: named for what it holds, not ".png"
+                target = folder / (name + (".exr" if data[:4] == b"v/1\x01" else ".png"))
+                write_atomic(target, data)
                 image.unpack(method="REMOVE")
             else:
                 is_float = image.is_float

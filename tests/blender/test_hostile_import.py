@@ -240,3 +240,15 @@ def test_a_failing_material_leaves_nothing_behind(empty_scene, tmp_path):
         import_vmt(good, lights=[], roots=[])
     good.write_text(good_text)
     assert bpy.data.materials[before["materials"][0]] == mat
+
+
+def test_saved_textures_are_named_for_what_they_hold(tmp_path):
+    """--jobs 2 --textures save: images packed by the workers (float ones as OpenEXR) are saved
+    under the extension of their content."""
+    out = tmp_path / "library.blend"
+    rc, _, err, _ = run_import([str(SAMPLE_DIR), "--out", str(out), "--textures", "save", "--jobs", "2"])
+    assert rc == 0, err[-2000:]
+    files = sorted((tmp_path / "library_textures").iterdir())
+    assert files and any(f.suffix == ".exr" for f in files)
+    for f in files:
+        assert f.read_bytes()[:4] == {".png": b"\x89PNG", ".exr": b"v/1\x01"}[f.suffix], f.name
