@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from . import vtf
 from .errors import SourcePhongError
 from .oiio import openimageio
 from .params import ColourSpace
 from .texture import Texture
-from .vtf import MAX_DECODED_BYTES
 
 __all__ = ["IMAGE_EXTENSIONS", "ImageError", "load_texture", "read_image"]
 
@@ -53,10 +53,10 @@ def _read_file(oiio, path: str) -> tuple[np.ndarray, str]:
         raise ImageError(path, f"image size {spec.width}x{spec.height} is outside 1..16384")
     # OpenImageIO's float copy (nchannels floats a pixel) and our RGBA: both before reading pixels
     need = spec.width * spec.height * (spec.nchannels * 4 + 16)
-    if need > MAX_DECODED_BYTES:
+    if need > vtf.MAX_DECODED_BYTES:  # the same budget as a VTF's (read at call time)
         raise ImageError(
             path, f"decoding {spec.width}x{spec.height}x{spec.nchannels} needs {need} bytes, more than the limit "
-            f"of {MAX_DECODED_BYTES >> 20} MiB",
+            f"of {vtf.MAX_DECODED_BYTES >> 20} MiB",
         )
     alpha = spec.alpha_channel
     # With the hint, PNG/TGA/TIFF readers keep straight alpha (and say so); DDS data is straight

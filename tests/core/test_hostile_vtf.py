@@ -272,3 +272,17 @@ def test_gameinfo_problems_reach_the_material_warnings(tmp_path):
     vmt.write_text("VertexLitGeneric { $basetexture x }")
     mat = read_vmt(vmt, fs=GameFileSystem.for_vmt(vmt, game=game))
     assert any(w.startswith("search path: ") and "gameinfo.txt" in w for w in mat.warnings)
+
+
+def test_image_memory_is_checked_before_reading_pixels(monkeypatch):
+    from source_phong_addon.core import images
+    from source_phong_addon.core.oiio import openimageio
+
+    if openimageio() is None:
+        pytest.skip("OpenImageIO is not available in this environment")
+    png = Path(__file__).resolve().parents[2] / "sample_vmts/materials/models/sample/derived/base_checker.png"
+    px, _ = images.read_image(png)
+    h, w = px.shape[1:3]
+    monkeypatch.setattr(vtf, "MAX_DECODED_BYTES", w * h * 16)  # less than OIIO's copy plus ours
+    with pytest.raises(images.ImageError, match=rf"base_checker.png: cannot read image: decoding {w}x{h}x\d needs"):
+        images.read_image(png)
