@@ -203,6 +203,35 @@ def _diagnose(folder: Path, exc: BaseException) -> str:
     return said
 
 
+def _rescue(out: Path) -> str:
+    """Save the batch's work, every image packed, in the system temporary folder; say where
+    ("" if that fails too)."""
+    import bpy
+
+    for image in bpy.data.images:
+        if image.packed_file is None and image.type == "IMAGE":
+            try:
+                image.pack()
+            except RuntimeError:  # its file is gone: the material keeps the reference
+                pass
+    rescue = Path(tempfile.gettempdir()) / f"{out.stem}-recovered-{os.getpid()}.blend"
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=str(rescue), compress=False)
+    except (OSError, RuntimeError):
+        return ""
+    return f"; the batch's work is saved in {rescue}"
+
+
+def write_outputs(out: Path, textures: str) -> None:
+    """The textures (packed, or saved beside ``out``), then the library; on failure the work is
+    kept in a recovered file that the error names."""
+    try:
+        _store_images(out, textures)
+    except OutputError as exc:
+        raise OutputError(exc.message + _rescue(out), exc.path) from None
+    save_library(out)
+
+
 def save_library(out: Path) -> None:
     """Save the open session as ``out``: a temporary .blend in the same folder (so relative image
     paths stay right), renamed into place. If it cannot be written, the batch's work is saved in
@@ -221,13 +250,7 @@ def save_library(out: Path) -> None:
             os.replace(tmp, out)
         except (OSError, RuntimeError) as exc:
             reason = _diagnose(out.resolve().parent, exc)
-            rescue = Path(tempfile.gettempdir()) / f"{out.stem}-recovered-{os.getpid()}.blend"
-            try:
-                bpy.ops.wm.save_as_mainfile(filepath=str(rescue), compress=False)
-                kept = f"; the batch's work is saved in {rescue}"
-            except (OSError, RuntimeError):
-                kept = ""
-            raise OutputError(f"cannot write the library: {reason}{kept}", str(out)) from None
+            raise OutputError(f"cannot write the library: {reason}{_rescue(out)}", str(out)) from None
     finally:
         tmp.unlink(missing_ok=True)
         Path(str(tmp) + "@").unlink(missing_ok=True)  # Blender's own temporary, if a failure left it
@@ -339,8 +362,7 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
             if imported == 1:
                 _stage("batch")
     progress(len(files), len(files), "", args.quiet)
-    _store_images(args.out, args.textures)
-    save_library(args.out)
+    write_outputs(args.out, args.textures)
     seconds = time.perf_counter() - t0
     return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
             "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0}
@@ -434,8 +456,7 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         _merge_duplicates()
         for mat in bpy.data.materials:
             mat.use_fake_user = True
-        _store_images(args.out, args.textures)
-        save_library(args.out)
+        write_outputs(args.out, args.textures)
     finally:
         _stop(procs)
         shutil.rmtree(tmp, ignore_errors=True)

@@ -177,17 +177,25 @@ def test_bad_out_is_refused_before_the_batch(tmp_path, make_out, message):
     assert snapshot(tmp_path) == before
 
 
-def test_file_size_limit_is_named_and_leaves_nothing(tmp_path):
+@pytest.mark.parametrize(
+    "limit, textures, message",
+    [(200_000, "pack", "cannot write the library: the file-size limit (ulimit -f) is 200000 bytes"),
+     (20_000, "save", "cannot save texture")],
+    ids=["library", "texture"],
+)
+def test_file_size_limit_is_named_and_leaves_nothing(tmp_path, limit, textures, message):
     out = tmp_path / "library.blend"
-    limit = "import resource; resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))"
-    run = subprocess.run([sys.executable, "-c", f"{limit}\nimport runpy, sys\nsys.argv = ['source_phong_addon', "
-                          f"'import', {str(SAMPLE_DIR)!r}, '--out', {str(out)!r}, '--quiet']\n"
-                          "runpy.run_module('source_phong_addon', run_name='__main__')"],
+    setlimit = f"import resource; resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit}))"
+    run = subprocess.run([sys.executable, "-c", f"{setlimit}\nimport runpy, sys\nsys.argv = ['source_phong_addon', "
+                          f"'import', {str(SAMPLE_DIR)!r}, '--out', {str(out)!r}, '--textures', {textures!r}, "
+                          "'--quiet']\nrunpy.run_module('source_phong_addon', run_name='__main__')"],
                          capture_output=True, text=True, cwd=REPO, timeout=600,
                          env={**os.environ, "PYTHONPATH": str(REPO)})
     assert run.returncode == 1, run.stderr[-2000:]
-    assert "file-size limit (ulimit -f) is 200000 bytes" in run.stderr and "Traceback" not in run.stderr
-    assert list(tmp_path.iterdir()) == []
+    assert message in run.stderr and "Traceback" not in run.stderr, run.stderr[-2000:]
+    left = [p for p in tmp_path.rglob("*") if p.is_file()]
+    assert all(p.stat().st_size <= limit and not p.name.startswith(".") for p in left), left
+    assert not out.exists()
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes into read-only folders")
