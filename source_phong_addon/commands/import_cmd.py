@@ -406,7 +406,7 @@ def _store_images(out: Path, how: str) -> None:
                 finally:
                     tmp.unlink(missing_ok=True)
         except (OSError, RuntimeError) as exc:
-            raise OutputError(f"cannot save texture {image.name!r}: {exc}", str(folder)) from None
+            raise OutputError(f"cannot save texture {image.name!r}: {_diagnose(folder, exc)}", str(folder)) from None
         image.filepath = bpy.path.relpath(str(target), start=str(out.parent.resolve()))
 
 
