@@ -47,7 +47,7 @@ MAX_TOKENS = 1 << 18  # tokens read before the file is refused
 MAX_KEYS = 1 << 15  # keys and blocks (every level together) before the file is refused
 MAX_DIAGNOSTICS = 100  # problems listed per file; the rest are counted in one summary line
 _BINARY_SAMPLE = 4096  # characters looked at to tell text from binary data
-_BINARY = re.compile("[\x00-\x08\x0e-\x1f\x7f\ufffd]")
+_CONTROL = re.compile("[\x00-\x08\x0e-\x1f\x7f]")  # not whitespace, never in a text file
 
 _TOKEN = re.compile(
     r"""
@@ -269,18 +269,24 @@ class _Summary(VMTSyntaxError):
 
 
 def _refuse_binary(text: str, path: str) -> None:
-    """A KeyValues file is text: refuse data whose start is mostly control bytes (NUL included,
-    but not NUL padding at the end) or undecodable. A VTF, a PNG or random bytes are refused;
-    a VMT with a stray control character or a Latin-1 comment is not."""
+    """A KeyValues file is text: refuse data whose start holds control bytes (NUL included, but
+    not NUL padding at the end) in more than 3 of 100 characters (two at least), control bytes
+    among a quarter of undecodable ones, or is mostly undecodable. A VTF, a PNG, UTF-16 without
+    its BOM or random bytes (about 11% control bytes, half undecodable) are refused; a VMT with a
+    stray control character, a NUL before trailing junk, or comments in a legacy code page (each
+    byte of which decodes to U+FFFD) is not."""
     sample = text.rstrip("\x00")[:_BINARY_SAMPLE]
-    bad = _BINARY.findall(sample)
-    if bad and len(bad) * 10 > len(sample):
-        first = _BINARY.search(sample).start()
+    n = len(sample)
+    controls = len(_CONTROL.findall(sample))
+    undecodable = sample.count("\ufffd")
+    if (controls >= 2 and controls * 100 > 3 * n) or (controls and undecodable * 4 > n) or undecodable * 100 > 60 * n:
+        m = _CONTROL.search(sample)
+        first = m.start() if m is not None else sample.find("\ufffd")
         line = sample.count("\n", 0, first) + 1
         col = first - (sample.rfind("\n", 0, first) + 1) + 1
         raise VMTSyntaxError(
             path, line, col, "text KeyValues",
-            f"binary data ({len(bad)} control or undecodable characters in the first {len(sample)})",
+            f"binary data ({controls} control and {undecodable} undecodable characters in the first {n})",
         )
 
 

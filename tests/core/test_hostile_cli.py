@@ -60,8 +60,11 @@ def test_closed_pipe_is_quiet(tmp_path):
     assert b"Traceback" not in err and b"BrokenPipe" not in err and b"Exception ignored" not in err
 
 
-@pytest.mark.parametrize("content", [bytes(range(256)) * 2, b"\x89PNG\r\n\x1a\n" + bytes(300)],
-                         ids=["bytes", "png"])
+SAMPLE = REPO / "sample_vmts" / "materials" / "models" / "sample"
+
+
+@pytest.mark.parametrize("content", [bytes(range(256)) * 2, (SAMPLE / "derived" / "base_checker.png").read_bytes(),
+                                     (SAMPLE / "envmap.vtf").read_bytes()], ids=["bytes", "png", "vtf"])
 def test_binary_vmt_is_a_clear_error(tmp_path, content):
     vmt = tmp_path / "materials" / "garbage.vmt"
     vmt.parent.mkdir()
@@ -69,7 +72,7 @@ def test_binary_vmt_is_a_clear_error(tmp_path, content):
     run = _cli("inspect", str(vmt), "--json")
     assert run.returncode == 1 and "Traceback" not in run.stderr
     out = _strict(run.stdout)
-    assert out["error"].startswith(f"{vmt}:1:") and "expected text KeyValues, found binary data" in out["error"]
+    assert out["error"].startswith(f"{vmt}:") and "expected text KeyValues, found binary data" in out["error"]
 
 
 def test_broken_gameinfo_is_a_warning_not_a_traceback(tmp_path):

@@ -58,10 +58,10 @@ KINDS: dict[str, tuple[bytes, tuple]] = {
     "open_brace_as_key": (b"VertexLitGeneric\n{\n{ 1\n}\n", ("warn", 3, "a key name")),
     "too_deep": (b"A {\n" + b"b {\n" * 70 + b"}\n" * 71, ("error", 65, "at most 64 nested blocks")),
     "long_token": (b"VertexLitGeneric\n{\n$a " + b"x" * 5000 + b"\n}\n", ("warn", 3, "at most 4095 characters")),
-    "random_300": (_rand(300), ("error", 1, "binary data")),
-    "random_300_seed2": (_rand(300, 2), ("error", 1, "binary data")),
-    "random_4k": (_rand(4096, 3), ("error", 1, "binary data")),
-    "png_header": (b"\x89PNG\r\n\x1a\n" + _rand(200, 4), ("error", 1, "binary data")),
+    "random_300": (_rand(300), ("error", None, "binary data")),
+    "random_300_seed2": (_rand(300, 2), ("error", None, "binary data")),
+    "random_4k": (_rand(4096, 3), ("error", None, "binary data")),
+    "png_header": (b"\x89PNG\r\n\x1a\n" + _rand(200, 4), ("error", None, "binary data")),
     "vtf_as_vmt": (b"VTF\x00\x07\x00\x00\x00" + bytes(80), ("error", 1, "binary")),
     "control_chars": (b"VertexLitGeneric\x01\x02\x03\x04 {}", ("error", 1, "binary data")),
     "nul_then_garbage": (b"VertexLitGeneric { $phong 1 }\x00" + _rand(100, 5), ("error", 1, "binary data")),
@@ -122,7 +122,8 @@ def test_hostile_vmt(kind):
     except SourcePhongError as exc:
         assert outcome == "error", f"refused: {exc}"
         assert text in str(exc)
-        assert _where(str(exc)) is not None and _where(str(exc))[0] == line, str(exc)
+        where = _where(str(exc))
+        assert where is not None and (line is None or where[0] == line), str(exc)  # None: wherever it starts
         return
     assert outcome != "error", f"accepted, expected an error at line {line}"
     assert len(mat.warnings) <= vmt.MAX_WARNINGS + 1 + MAX_DIAGNOSTICS + 1
@@ -253,3 +254,19 @@ def test_growth_5mb_is_bounded(tmp_path, baseline_peak, case):
 @pytest.mark.parametrize("case", sorted(GROWTH))
 def test_growth_50mb_is_bounded(tmp_path, baseline_peak, case):
     _growth_case(tmp_path, baseline_peak, case, 50 << 20)
+
+
+def test_legacy_code_page_comments_are_text():
+    """CP1251 / GBK comments decode to U+FFFD byte by byte: still a text file."""
+    comment = "// текстура для модели персонажа, не трогать\n".encode("cp1251")
+    data = comment * 3 + b'VertexLitGeneric\n{\n "$basetexture" "models/x"\n}\n'
+    assert parse(decode(data), "x.vmt").roots[0].key == "VertexLitGeneric"
+    chinese = "// 角色模型的材质\n".encode("gbk") * 5 + b"VertexLitGeneric { $phong 1 }"
+    assert parse(decode(chinese), "x.vmt").roots[0].key == "VertexLitGeneric"
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_bytes_are_always_refused(seed):
+    for n in (64, 300, 5000):
+        with pytest.raises(VMTSyntaxError, match="binary data"):
+            parse(decode(_rand(n, 100 + seed)), "x.vmt")
