@@ -138,6 +138,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_PIPE
     except (SourcePhongError, OSError) as exc:
         _stderr(f"source-phong {args.command}: error: {exc}\n")
+        if getattr(args, "json", False):  # a --json reader gets a parseable failure too
+            try:
+                emit(args, {"error": str(exc), "path": getattr(exc, "path", "") or getattr(exc, "filename", "")}, "")
+            except OSError:
+                pass
         return EXIT_FAILED
     finally:
         if previous is not None:
