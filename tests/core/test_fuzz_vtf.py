@@ -9,6 +9,9 @@ seconds (CI). A longer run:
     SOURCE_PHONG_FUZZ_EXAMPLES=20000 .venv-5.0/bin/python -m pytest tests/core/test_fuzz_vtf.py -q
 
 (about 75 s on 2 cores, no failure found; the ``hypothesis`` database in .hypothesis/ keeps any failure).
+The same switch sizes the VPK run (byte-mutated and truncated ``_dir.vpk`` files read through
+``GameFileSystem``: bounded reads or named warnings); ``SOURCE_PHONG_FUZZ_EXAMPLES=100000`` is the
+long run of each format.
 """
 
 from __future__ import annotations
