@@ -190,6 +190,7 @@ class _LooseFolder(_Mount):
 
 
 _PACKS: dict[tuple[str, float], object] = {}  # opened VPK directories, shared like the listings
+_BROKEN: dict[tuple[str, float], str] = {}  # directories that failed to open: why (not retried)
 _VPK_SIGNATURE = 0x55AA1234
 _VPK_IN_DIR = 0x7FFF  # archive index of entries stored in the _dir file itself
 _MAX_PROBLEMS = 20  # problems kept per archive or gameinfo.txt
@@ -279,15 +280,22 @@ class _Vpk(_Mount):
             key = (str(self.file), self._mtime)
             with _LISTINGS_LOCK:
                 pack = _PACKS.get(key)
+                broken = _BROKEN.get(key)
+            if broken is not None:
+                self._problem(broken)
+                self._failed = True
+                return None
             if pack is None:
+                why = "corrupt VPK (its directory cannot be read); not searched"
                 try:
                     pack = vpkpp.VPK.open(str(self.file))
                 except Exception as exc:  # noqa: BLE001 - whatever the native reader raises
                     pack = None
-                    self._problem(f"corrupt VPK ({exc}); not searched")
+                    why = f"corrupt VPK ({exc}); not searched"
                 if pack is None:
-                    if not self.problems:
-                        self._problem("corrupt VPK (its directory cannot be read); not searched")
+                    self._problem(why)
+                    with _LISTINGS_LOCK:
+                        _BROKEN[key] = why
                     self._failed = True
                     return None
                 with _LISTINGS_LOCK:
@@ -464,16 +472,24 @@ def _folder_mounts(folder: Path) -> list[_Mount]:
     return mounts
 
 
+def _root_vpk(file: Path) -> _Vpk:
+    """A VPK named as a root is opened now (once per process: shared), so a broken one is named
+    in ``warnings`` before anything is looked up in it."""
+    vpk = _Vpk(file)
+    vpk._open()
+    return vpk
+
+
 def _root_mounts(root: Path, problems: list[str]) -> list[_Mount]:
     """One ``roots`` entry: materials folder, game/mod folder, VPK, or gameinfo.txt."""
     if root.suffix.lower() == ".vpk" and not root.is_file() and _dir_vpk(root).is_file():
-        return [_Vpk(_dir_vpk(root))]  # "pak01.vpk" names the archive "pak01_dir.vpk"
+        return [_root_vpk(_dir_vpk(root))]  # "pak01.vpk" names the archive "pak01_dir.vpk"
     if root.is_file():
         name = root.name.lower()
         if name == "gameinfo.txt":
             return _game_mounts(root.parent, problems)
         if name.endswith(".vpk"):
-            return [_Vpk(_dir_vpk(root))]
+            return [_root_vpk(_dir_vpk(root))]
         raise ValueError(f"{root}: a search root must be a folder, a *_dir.vpk or a gameinfo.txt")
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: search root does not exist")

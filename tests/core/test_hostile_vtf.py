@@ -286,3 +286,14 @@ def test_image_memory_is_checked_before_reading_pixels(monkeypatch):
     monkeypatch.setattr(vtf, "MAX_DECODED_BYTES", w * h * 16)  # less than OIIO's copy plus ours
     with pytest.raises(images.ImageError, match=rf"base_checker.png: cannot read image: decoding {w}x{h}x\d needs"):
         images.read_image(png)
+
+
+def test_a_vpk_root_is_opened_when_mounted(tmp_path):
+    """A VPK given as a root whose directory is garbage is named at once, not at a lookup."""
+    good, _ = _vpk(tmp_path)
+    data = good.read_bytes()
+    bad = tmp_path / "garbage_dir.vpk"
+    bad.write_bytes(VPK_MUTATIONS["random_tree"](data, _entry_field(data)))
+    first = GameFileSystem([bad]).warnings
+    assert first and first[0].startswith(f"{bad}: corrupt VPK")
+    assert GameFileSystem([bad]).warnings == first  # a second file system: the same, from the cache
