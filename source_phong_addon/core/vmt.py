@@ -50,6 +50,8 @@ __all__ = [
 
 MAX_PATCH_DEPTH = 10  # AccumulateRecursiveVmtPatches: nCount < 10
 MAX_BASE_DEPTH = 8
+MAX_BASES = 16  # #base directives in one file (each reads and merges a file)
+MAX_LISTED_INCLUDES = 8  # ignored #include directives listed one by one
 MAX_FILE_BYTES = 64 << 20  # a VMT (or #base / patch file) larger than this is refused unread
 MAX_WARNINGS = MAX_DIAGNOSTICS  # evaluation warnings listed per material; the rest are counted
 
@@ -399,13 +401,22 @@ class _Loader:
                 "a shader name followed by a '{' block",
                 "nothing" if not doc.roots else "only rejected [$COND] blocks",
             )
+        bases = [d for d in doc.directives if d[0] == "#base"]
+        if len(bases) > MAX_BASES:  # refused before any is read
+            _, _, line, col = bases[MAX_BASES]
+            raise VMTIncludeError(doc.path, line, col, f"at most {MAX_BASES} #base files in one file (the limit)")
+        includes = 0
         for kind, target, line, col in doc.directives:
             here = KVNode(kind, target, line, col, doc.path)
             if kind == "#include":
-                self.warnings.append(
-                    f"{doc.path}:{line}: #include {target!r} ignored: included keys become extra "
-                    "root keys after the material (KeyValues::AppendIncludedKeys)"
-                )
+                includes += 1
+                if includes <= MAX_LISTED_INCLUDES:
+                    self.warnings.append(
+                        f"{doc.path}:{line}: #include {target!r} ignored: included keys become extra "
+                        "root keys after the material (KeyValues::AppendIncludedKeys)"
+                    )
+                elif includes == MAX_LISTED_INCLUDES + 1:
+                    self.warnings.append(f"{doc.path}:{line}: more #include directives, ignored and not listed")
                 continue
             if depth >= MAX_BASE_DEPTH:
                 raise VMTIncludeError(doc.path, line, col, f"at most {MAX_BASE_DEPTH} nested #base files")

@@ -91,6 +91,8 @@ KINDS: dict[str, tuple[bytes, tuple]] = {
     "tokens_over_limit": (b"#base x\n" * (MAX_TOKENS // 2 + 1) + b"A { }", ("error", MAX_TOKENS // 2 + 1, "tokens")),
     "errors_over_limit": (b"A {\n" + b"}\n" * (4 * MAX_DIAGNOSTICS), ("warn", 1, "more problem(s) not listed")),
     "long_line_columns": (b"VertexLitGeneric { " + b"$k v " * 20_000 + b"$bad }", ("warn", 1, "after key '$bad'")),
+    "includes_100k": (b"#include x\n" * 100_000 + b"VertexLitGeneric { }", ("warn", 9, "more #include directives")),
+    "bases_over_limit": (b'#base "b.vmt"\n' * 20 + b"VertexLitGeneric { }", ("error", 17, "at most 16 #base files")),
     "proxy_index_1e8": (_proxy("100000000"), ("proxy", 6, "[100000000]: component index outside 0..3")),
     "proxy_index_2_31": (_proxy("2147483648"), ("proxy", 6, "[2147483648]: component index outside 0..3")),
     "proxy_index_huge": (_proxy("9" * 40), ("proxy", 6, "component index outside 0..3")),
