@@ -143,6 +143,8 @@ def check_out(out: Path, inputs: list[Path], textures: str = "pack") -> None:
     folder = target.parent
     if textures == "save":
         tex_folder = folder / f"{out.stem}_textures"
+        if tex_folder.exists() and not tex_folder.is_dir():
+            raise UsageError(f"--textures save writes into {tex_folder}, which exists and is not a folder")
         for f in inputs:
             if f.resolve().parent == tex_folder:
                 raise UsageError(f"--textures save writes into {tex_folder}, which holds the input {f}")
