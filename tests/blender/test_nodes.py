@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from source_phong_addon.core.params import Exponent, Rim, SourceMaterial, TextureSlot
+from source_phong_addon.core.params import Exponent, Rim, SelfIllum, SourceMaterial, TextureSlot
 from source_phong_addon.core.texture import Texture
 
 SNAPSHOTS = Path(__file__).parent / "snapshots"
@@ -274,3 +274,124 @@ def _build_with(m, tex):
     from source_phong_addon.blender.nodes import build_material
 
     return build_material(m, tex, light_kinds=KINDS)
+
+
+# --- engine rules, each checked by a small real render against the model or the spec ------------
+
+RES = 32
+# Cycles on the CPU evaluates the group in float32 against the model's float64: a few float32
+# ulps of values <= 1 through the sRGB encode (slope <= 12.92 * 255), far below this bound.
+CYCLES_BOUND = 0.05  # 8-bit sRGB levels
+
+
+def _plane_frame(result):
+    """The engine's per-vertex frame of the canonical plane (N = +Z, S = +X, w = -1: D3D v runs
+    down, tests/harness/test_normal_convention.py), so the model applies the normal map itself
+    and never reads the group's own shading normal."""
+    from source_phong_addon.core.model import GBuffer
+
+    gb = result.gbuffer
+    shape = gb.position.shape
+    return GBuffer(position=gb.position, uv=gb.uv, coverage=gb.coverage,
+                   vertex_normal=np.broadcast_to([0.0, 0.0, 1.0], shape).copy(),
+                   tangent=np.broadcast_to([1.0, 0.0, 0.0], shape).copy(),
+                   binormal_sign=np.full(shape[:-1], -1.0))
+
+
+def _render_plane(m, tex, tmp_path, engine="cycles", name="r"):
+    from source_phong_addon.harness.render import render_material
+
+    return render_material(m, tex, scene_name="plane", engine=engine, resolution=RES, out=tmp_path / f"{name}.exr")
+
+
+def _model(m, tex, result):
+    from source_phong_addon.core.model import evaluate
+
+    s = result.scene
+    return evaluate(m, tex, _plane_frame(result), s.camera.position, s.lights, s.ambient_cube)
+
+
+def _error(result, rgb, alpha=None):
+    """Max |render - expected| in 8-bit sRGB levels on interior pixels; expected straight rgb, alpha."""
+    from source_phong_addon.harness.compare import interior, metrics
+
+    cov = result.gbuffer.coverage
+    a = np.ones(cov.shape) if alpha is None else np.asarray(alpha)
+    expected = np.clip(rgb, 0.0, 1.0) * a[..., None]  # the beauty is premultiplied
+    mt = metrics(result.layers["beauty"][..., :3], expected, interior(cov))
+    assert mt.pixels > RES * RES // 8, mt
+    return mt.max_all
+
+
+def _smooth_base(alpha_lo=0.0, n=16):
+    """A smooth base texture (sRGB values) with alpha running alpha_lo .. 1 across u."""
+    u = np.linspace(0.0, 1.0, n)
+    base = np.ones((n, n, 4), np.float32)
+    base[..., 0] = 0.7 + 0.2 * np.sin(u * 5)[None]
+    base[..., 1] = 0.5 + 0.1 * np.cos(u * 3)[:, None]
+    base[..., 2] = 0.3
+    base[..., 3] = (alpha_lo + (1.0 - alpha_lo) * u)[None]
+    return base
+
+
+def _lit_material(roles=("base",), **kw):
+    slots = {r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw") for r in roles}
+    fields = dict(path="rule.vmt", shader="vertexlitgeneric", profile="sdk2013-mp", phong=True,
+                  exponent=Exponent("constant", 12.0), boost=2.0, fresnel_ranges=(0.3, 0.6, 1.0), textures=slots)
+    fields.update(kw)
+    return SourceMaterial(**fields)
+
+
+def _tex(role, px, cs="raw", **kw):
+    return Texture(f"t/{role}", role, cs, np.asarray(px, np.float32)[None], source_file=f"t/{role}", **kw)
+
+
+SELFILLUM_CASES = {
+    # spec §2.9: mask = base alpha; mask = $selfillummask rgb per channel; $selfillumfresnel
+    "alpha": dict(selfillum=SelfIllum((1.0, 0.6, 0.3))),
+    "mask": dict(selfillum=SelfIllum((0.8, 1.0, 0.5)), roles=("base", "selfillummask")),
+    "fresnel": dict(selfillum=SelfIllum((1.0, 0.7, 0.4), True, (0.2, 2.0, 1.5))),
+}
+
+
+def _selfillum_textures(m):
+    tex = {"base": _tex("base", _smooth_base(), "sRGB")}
+    if m.has("selfillummask"):
+        mask = np.ones((16, 16, 4), np.float32)
+        v = np.linspace(0.0, 1.0, 16)
+        mask[..., 0], mask[..., 1], mask[..., 2] = v[:, None], 1.0 - v[:, None], v[None] * 0.5
+        tex["selfillummask"] = _tex("selfillummask", mask)
+    return tex
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("variant", sorted(SELFILLUM_CASES))
+def test_selfillum_glows_as_the_model(empty_scene, tmp_path, variant):
+    """The "Selfillum" inputs are fed: the render matches the model's §2.9 term, and differs
+    clearly from the same material without $selfillum (the known-wrong variant)."""
+    kw = dict(SELFILLUM_CASES[variant])
+    m = _lit_material(**kw)
+    tex = _selfillum_textures(m)
+    r = _render_plane(m, tex, tmp_path)
+    assert "si" in r.node_group.split()
+    want = _model(m, tex, r)
+    assert _error(r, want.rgb) <= CYCLES_BOUND
+    dark = _model(dataclasses.replace(m, selfillum=None), tex, r)
+    assert _error(r, dark.rgb) > 10.0
+
+
+@pytest.mark.render
+def test_skin_path_without_bumpmap_uses_the_flat_normal_texel(empty_scene, tmp_path):
+    """spec §1.1, §7 step 2: no $bumpmap binds (127, 127, 255); its decoded normal (-1/255, -1/255,
+    1) is tilted by 0.32° from the vertex normal, which a broad bright lobe shows (1.7/255 here). The model applies the
+    texel to the per-vertex frame; the exact vertex normal is the known-wrong variant."""
+    from source_phong_addon.core.model import GBuffer, evaluate
+
+    m = _lit_material(exponent=Exponent("constant", 4.0), boost=4.0, fresnel_ranges=(1.0, 1.0, 1.0))
+    tex = {"base": _tex("base", np.full((2, 2, 4), 0.1), "sRGB")}  # dark: the lobe is not clipped
+    r = _render_plane(m, tex, tmp_path)
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    gb, s = r.gbuffer, r.scene
+    exact = GBuffer(position=gb.position, uv=gb.uv, coverage=gb.coverage,
+                    normal=np.broadcast_to([0.0, 0.0, 1.0], gb.position.shape).copy())
+    assert _error(r, evaluate(m, tex, exact, s.camera.position, s.lights, s.ambient_cube).rgb) > 1.0

@@ -54,7 +54,14 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
         s += [("Envmap Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Envmap Fresnel", _FLOAT, 0.0)]
         s += [("Envmap Mask", _FLOAT, 1.0), ("Envmap Scale", _FLOAT, 1.0)]
     if spec.selfillum:
-        s += [("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Selfillum Mask", _FLOAT, 0.0)]
+        s.append(("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # $selfillumtint, raw (spec §2.14)
+        if spec.selfillum == "mask":
+            s.append(("Selfillum Mask", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # $selfillummask texel, raw rgb
+        elif spec.selfillum == "fresnel":
+            # spec §2.9 C++ constants of $selfillumfresnelminmaxexp (min, max, exp):
+            # bias = min / max (0 if max = 0), scale = 1 - bias, brightness = max
+            s.append(("Selfillum Fresnel", _VECTOR, (0.0, 1.0, 1.0)))  # (bias, scale, exponent)
+            s.append(("Selfillum Brightness", _FLOAT, 1.0))
     for face in AMBIENT_FACES:
         s.append((f"Ambient {face}", _COLOR, (0.0, 0.0, 0.0, 1.0)))
     for i, kind in enumerate(spec.lights):
@@ -253,9 +260,7 @@ class _ShaderBody:
             albedo = g.vmul(base, M)
         Dc = g.vmul(albedo, D)
         if spec.selfillum:
-            lit = g.vmul(self.input("Selfillum Tint"), albedo)
-            Dc = g.vlerp(Dc, lit, self.input("Selfillum Mask"))
-            Dc = g.vmath("MAXIMUM", Dc, (0.0, 0.0, 0.0))
+            Dc = self.selfillum(Dc, albedo, base_a, V)
 
         # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
         if spec.rim:
@@ -276,6 +281,28 @@ class _ShaderBody:
             alpha = 1.0
         g.feed(self.out.inputs["Color"], color)
         g.feed(self.out.inputs["Alpha"], alpha)
+
+    def selfillum(self, Dc: Value, albedo: Value, base_a: Value, V: Value) -> Value:
+        """spec §2.9: Dc lerped toward $selfillumtint x albedo, then max(0, Dc)."""
+        g = self.g
+        lit = g.vmul(self.input("Selfillum Tint"), albedo)
+        if self.spec.selfillum == "fresnel":
+            # s = pow(saturate(Nv . V), exp) * scale + bias with Nv the (normalised) vertex normal
+            bias, scale, exponent = g.separate(self.input("Selfillum Fresnel"))
+            Nv = self.geometry().outputs["Normal"]
+            s = g.madd(g.math("POWER", g.saturate(g.dot(Nv, V)), exponent), scale, bias)
+            lit = g.vscale(lit, self.input("Selfillum Brightness"))
+            Dc = g.vlerp(Dc, lit, g.mul(base_a, g.saturate(s)))
+        elif self.spec.selfillum == "mask":
+            # the mask texture is read per RGB channel: a per-channel lerp (one Mix node)
+            n = g.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)
+            g.feed(n.inputs[1], self.input("Selfillum Mask"))
+            g.feed(n.inputs[4], Dc)
+            g.feed(n.inputs[5], lit)
+            Dc = n.outputs[1]
+        else:
+            Dc = g.vlerp(Dc, lit, base_a)  # m = base.aaa
+        return g.vmath("MAXIMUM", Dc, (0.0, 0.0, 0.0))
 
     def light(self, i: int, kind: str, P: Any) -> tuple[Value, Value]:
         """(C_i · att_i, L_i) for one light slot (spec §3)."""

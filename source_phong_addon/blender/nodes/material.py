@@ -27,6 +27,7 @@ HI_STEP = 1.0 / 256.0
 ZERO_TEXEL = 0.5e-12
 HALF_MAX = 65504.0  # the largest float16: EEVEE's render buffers
 FLAT_TEXEL = (0.5, 0.5, 1.0)  # the tangent-space vector (0, 0, 1): the interpolated vertex normal
+FLAT_BUMP_TEXEL = (127.0 / 255.0, 127.0 / 255.0, 1.0)  # TEXTURE_NORMALMAP_FLAT (spec §1.1), alpha 1
 
 
 def exponent_constant(m: SourceMaterial) -> float:
@@ -94,9 +95,10 @@ def build_material(
 
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
     needed = {"base": True, "bump": not (material.fastpath or material.basemap_alpha_phong_mask)
-              or material.mask_source == "bump_alpha", "exponent": spec.exponent_map}
+              or material.mask_source == "bump_alpha", "exponent": spec.exponent_map,
+              "selfillummask": spec.selfillum == "mask"}
     native = engine == "cycles"
-    sampled = {role: _image_lookup(g, tex[role], uv, native) for role in ("base", "bump", "exponent")
+    sampled = {role: _image_lookup(g, tex[role], uv, native) for role in needed
                if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
     if "base" in sampled and tex["base"].colour_space == "sRGB":
@@ -116,6 +118,8 @@ def build_material(
         e_rgb, e_a = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
         g.feed(inputs["Exponent Map"], e_rgb)
         g.feed(inputs["Exponent Map Alpha"], e_a)
+    if spec.selfillum == "mask":
+        g.feed(inputs["Selfillum Mask"], sampled["selfillummask"][0])  # raw rgb, per channel (spec §2.9)
     set_parameters(node, material, spec)
     if spec.envmap:
         si_fresnel = material.selfillum is not None and material.selfillum.fresnel
@@ -202,6 +206,10 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
         put("Envmap Scale", float(m.envmap.scale))
     if m.selfillum is not None:
         put("Selfillum Tint", tuple(m.selfillum.tint))
+        lo, hi, exponent = (float(v) for v in m.selfillum.fresnel_min_max_exp)
+        bias = lo / hi if hi != 0.0 else 0.0  # spec §2.9 (C++ l.755-768)
+        put("Selfillum Fresnel", (bias, 1.0 - bias, exponent))
+        put("Selfillum Brightness", hi)
 
 
 SRGB_GROUP = "Source Phong sRGB decode"
@@ -270,9 +278,16 @@ def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> 
 
 
 def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
-    """spec §2.2: bump-mapped N, or the interpolated vertex normal (no bump, bamask, fastpath)."""
-    if bump_rgb is None or m.fastpath or m.basemap_alpha_phong_mask:
+    """spec §2.2: bump-mapped N, or the interpolated vertex normal (bamask, fastpath, no skin path).
+
+    The skin path without $bumpmap binds the flat normal texture (127, 127, 255) (spec §1.1, §7
+    step 2), whose decoded tangent-space normal (-1/255, -1/255, 1) is tilted by ~0.32° from the
+    vertex normal: that constant texel goes through the same tangent-space lookup as a bump map.
+    The plain VertexLitGeneric path (no skin shader, spec §0) binds no normal map at all."""
+    if m.fastpath or m.basemap_alpha_phong_mask or (bump_rgb is None and not m.phong):
         return g.node("ShaderNodeNewGeometry").outputs["Normal"]
+    if bump_rgb is None:
+        bump_rgb = FLAT_BUMP_TEXEL
     # Source normal maps are DirectX-style (green = -V in Blender's UV space): flip green for
     # Blender's OpenGL-style tangent frame (spec §8 Q6).
     # A texel decoding to a zero-length vector (2c - 1 = 0, e.g. a float (0.5, 0.5, 0.5)) has no

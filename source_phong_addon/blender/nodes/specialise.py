@@ -32,7 +32,9 @@ class Specialisation:
     lightwarp: str = ""  # image name of the light warp ("" = none)
     phongwarp: str = ""
     envmap: str = ""
-    selfillum: bool = False
+    # spec §2.9: "" (no SELFILLUM combo), "alpha" (mask = base alpha), "mask" ($selfillummask
+    # texture, per RGB channel) or "fresnel" ($selfillumfresnel: vertex-normal Fresnel x base alpha)
+    selfillum: Literal["", "alpha", "mask", "fresnel"] = ""
     blend_tint: bool = False
     bamask_alpha: bool = False  # alpha = M.a (spec §2.12: bamask, selfillum or blendtint)
     alpha: bool = False  # the material emits alpha (mix with Transparent)
@@ -104,6 +106,7 @@ def specialise(
     rim = m.rim.enabled and not fast and m.phong  # spec §0: no skin path, no rim
     rim_mask = rim and m.rim.mask != 0.0 and has_exp
     mask_source = m.mask_source
+    selfillum = _selfillum(m, has("selfillummask"))
     mask_input = (mask_source == "base_alpha" and has("base")) or (mask_source == "bump_alpha" and has("bump"))
     if uber:
         return Specialisation(
@@ -119,7 +122,7 @@ def specialise(
             lightwarp=images.get("lightwarp", ""),
             phongwarp=images.get("phongwarp", ""),
             envmap=images.get("envmap", "") if m.envmap is not None else "",
-            selfillum=m.selfillum is not None,
+            selfillum=selfillum,
             blend_tint=m.blend_tint_by_base_alpha,
             bamask_alpha=m.basemap_alpha_phong_mask,
             alpha=uses_alpha(m),
@@ -138,11 +141,21 @@ def specialise(
         lightwarp=images.get("lightwarp", "") if has("lightwarp") else "",
         phongwarp=images.get("phongwarp", "") if has("phongwarp") else "",
         envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
-        selfillum=m.selfillum is not None,
+        selfillum=selfillum,
         blend_tint=m.blend_tint_by_base_alpha,
         bamask_alpha=m.basemap_alpha_phong_mask,
         alpha=uses_alpha(m),
     )
+
+
+def _selfillum(m: SourceMaterial, has_mask: bool) -> Literal["", "alpha", "mask", "fresnel"]:
+    """spec §2.9: which self-illumination variant runs (``m.selfillum`` is None when the resolver
+    cleared $selfillum on an opaque base texture)."""
+    if m.selfillum is None:
+        return ""
+    if m.selfillum.fresnel:
+        return "fresnel"
+    return "mask" if has_mask else "alpha"
 
 
 def uses_alpha(m: SourceMaterial) -> bool:
