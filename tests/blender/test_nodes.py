@@ -395,3 +395,31 @@ def test_skin_path_without_bumpmap_uses_the_flat_normal_texel(empty_scene, tmp_p
     exact = GBuffer(position=gb.position, uv=gb.uv, coverage=gb.coverage,
                     normal=np.broadcast_to([0.0, 0.0, 1.0], gb.position.shape).copy())
     assert _error(r, evaluate(m, tex, exact, s.camera.position, s.lights, s.ambient_cube).rgb) > 1.0
+
+
+def _bump(n=16):
+    """A gentle normal map whose alpha (the Phong mask) varies across v."""
+    v = np.linspace(0.0, 1.0, n)
+    bump = np.ones((n, n, 4), np.float32)
+    bump[..., 0] = 0.5 + 0.08 * np.sin(v * 7)[None]
+    bump[..., 1] = 0.5 + 0.08 * np.cos(v * 5)[:, None]
+    bump[..., 3] = (0.2 + 0.8 * v)[:, None]
+    return bump
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("field, value, wrong", [("half_lambert", False, True),
+                                                  ("luminance_phong_mask", 0.7, 0.0)])
+def test_lambert_and_luminance_mask_follow_the_material(empty_scene, tmp_path, field, value, wrong):
+    """spec §0 plain path / §6: half_lambert False is Lambert saturate(N·L) (not squared); the
+    luminance Phong mask lerps the mask toward dot(base, (0.3, 0.59, 0.11)). Each is its own
+    specialisation, and the render matches the model with the value, not with the wrong one."""
+    from source_phong_addon.blender.nodes import specialise
+
+    m = _lit_material(roles=("base", "bump"), **{field: value})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "bump": _tex("bump", _bump())}
+    other = dataclasses.replace(m, **{field: wrong})
+    assert specialise(m, KINDS).name != specialise(other, KINDS).name
+    r = _render_plane(m, tex, tmp_path)
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    assert _error(r, _model(other, tex, r).rgb) > 3.0

@@ -28,6 +28,8 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
         s += [("Base Color", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Base Alpha", _FLOAT, 1.0)]
     if spec.mask == "input":
         s.append(("Phong Mask", _FLOAT, 1.0))
+    if spec.luminance_mask:
+        s.append(("Luminance Phong Mask", _FLOAT, 0.0))  # $basemapluminancephongmask (spec §6)
     if spec.exponent_map:
         s += [("Exponent Map", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Exponent Map Alpha", _FLOAT, 1.0)]
     s.append(("Color", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # M.rgb, linear (spec §2.8)
@@ -95,6 +97,14 @@ def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, boo
     tree.interface.new_socket("Alpha", in_out="OUTPUT", socket_type=_FLOAT)
     _ShaderBody(tree, spec, images or {}, bpy).build()
     return tree
+
+
+LUMINANCE = (0.3, 0.59, 0.11)  # spec §6 $basemapluminancephongmask weights
+
+
+def luminance(g: Graph, rgb: Value) -> Value:
+    """dot(rgb, (0.3, 0.59, 0.11)) of the linear base colour (spec §6)."""
+    return g.dot(rgb, LUMINANCE)
 
 
 AMBIENT_GROUP = "Source Phong ambient cube"
@@ -172,6 +182,8 @@ class _ShaderBody:
         mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
         e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
         e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
+        if spec.luminance_mask:
+            mask = g.lerp(mask, luminance(g, base), self.input("Luminance Phong Mask"))
 
         # spec §2.3 Fresnel ranges
         NdV = g.dot(N, V)
@@ -214,12 +226,15 @@ class _ShaderBody:
         for i, kind in enumerate(spec.lights):
             Cl, L = self.light(i, kind, P)
             NL_raw = g.dot(N, L)
-            h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.7 half-Lambert, saturated
+            if spec.half_lambert:
+                h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.4 half-Lambert, saturated
+            else:
+                h = g.saturate(NL_raw)  # Lambert: the plain path without $halflambert (spec §0, §6)
             if spec.lightwarp:
                 warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
                 w = g.vscale(warp, 2.0)
             else:
-                w = g.mul(h, h)
+                w = g.mul(h, h) if spec.half_lambert else h
             D = g.vadd(D, g.vmul(Cl, w))
             LR = g.saturate(g.dot(R, L))
             NL = g.saturate(NL_raw)

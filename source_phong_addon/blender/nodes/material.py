@@ -125,7 +125,12 @@ def build_material(
         si_fresnel = material.selfillum is not None and material.selfillum.fresnel
         inv = 1.0 if material.invert_phong_mask else 0.0
         nmae = 1.0 if material.envmap.normalmap_alpha_mask else 0.0
-        em = g.lerp(base_a, inv if si_fresnel else mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
+        env_mask = mask
+        if spec.luminance_mask and nmae and not si_fresnel:  # spec §6: the mask the envmap reads too
+            from .group import luminance
+
+            env_mask = g.lerp(mask, luminance(g, base_rgb), float(material.luminance_phong_mask))
+        em = g.lerp(base_a, inv if si_fresnel else env_mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
         if material.invert_phong_mask:
             em = g.sub(1.0, em)
         g.feed(inputs["Envmap Mask"], em)
@@ -191,6 +196,7 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
     put("Blend Tint Over Base", float(m.blend_tint_color_over_base))
     # spec §0: without the skin path (e.g. $phong without $bumpmap) the engine draws no specular
     put("Phong Boost", float(m.boost) if m.phong else 0.0)
+    put("Luminance Phong Mask", float(m.luminance_phong_mask))
     put("Phong Exponent", exponent_constant(m))
     put("Phong Exponent Factor", float(m.exponent.factor))
     put("Fresnel Ranges", tuple(m.fresnel_ranges))

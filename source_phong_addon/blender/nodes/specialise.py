@@ -36,6 +36,8 @@ class Specialisation:
     # texture, per RGB channel) or "fresnel" ($selfillumfresnel: vertex-normal Fresnel x base alpha)
     selfillum: Literal["", "alpha", "mask", "fresnel"] = ""
     blend_tint: bool = False
+    half_lambert: bool = True  # spec §2.4 (skin path) / §0 plain path, §6 $phongdisablehalflambert
+    luminance_mask: bool = False  # spec §6: mask = lerp(mask, luminance(base), ctrl) (later branches)
     bamask_alpha: bool = False  # alpha = M.a (spec §2.12: bamask, selfillum or blendtint)
     alpha: bool = False  # the material emits alpha (mix with Transparent)
     uber: bool = False
@@ -56,6 +58,8 @@ class Specialisation:
             (self.phongwarp, "pw"),
             (self.envmap, "env"),
             (self.selfillum, "si"),
+            (not self.half_lambert, "lam"),
+            (self.luminance_mask, "lum"),
             (self.alpha, "a"),
         ):
             if flag:
@@ -124,6 +128,8 @@ def specialise(
             envmap=images.get("envmap", "") if m.envmap is not None else "",
             selfillum=selfillum,
             blend_tint=m.blend_tint_by_base_alpha,
+            half_lambert=bool(m.half_lambert),
+            luminance_mask=True,  # ctrl 0 gives the mask unchanged
             bamask_alpha=m.basemap_alpha_phong_mask,
             alpha=uses_alpha(m),
             uber=True,
@@ -143,6 +149,8 @@ def specialise(
         envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
         selfillum=selfillum,
         blend_tint=m.blend_tint_by_base_alpha,
+        half_lambert=bool(m.half_lambert),
+        luminance_mask=m.luminance_phong_mask != 0.0,
         bamask_alpha=m.basemap_alpha_phong_mask,
         alpha=uses_alpha(m),
     )
