@@ -205,10 +205,11 @@ def test_sample_group_snapshot(empty_scene, vmt):
     images = {}
     for role in ("lightwarp", "phongwarp"):
         if m.has(role):
-            images[role] = (bpy.data.images.new(role, 4, 4, float_buffer=True), True)
+            images[role] = (bpy.data.images.new(role, 4, 4, float_buffer=True), True, True)
     if m.envmap is not None:
-        images["envmap"] = (bpy.data.images.new("cube envmap", 4, 24, float_buffer=True), True)  # 6 stacked faces
-    spec = specialise(m, KINDS, images={r: im.name for r, (im, _) in images.items()})
+        images["envmap"] = (bpy.data.images.new("cube envmap", 4, 24, float_buffer=True), True, True)  # 6 faces
+    spec = specialise(m, KINDS, images={r: im[0].name for r, im in images.items()},
+                      clamps={r: im[1:] for r, im in images.items()})
     tree = build_group(spec, bpy, images)
     assert not (_idnames(tree) & DEPRECATED)
     got = _snapshot(tree)
@@ -423,3 +424,31 @@ def test_lambert_and_luminance_mask_follow_the_material(empty_scene, tmp_path, f
     r = _render_plane(m, tex, tmp_path)
     assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
     assert _error(r, _model(other, tex, r).rgb) > 3.0
+
+
+def _warp(role):
+    """A warp whose first and last texels differ strongly, so wrapping vs clamping shows."""
+    if role == "lightwarp":  # 2 x 1 ramp: u = h wraps into the other texel below 0.25 and above 0.75
+        px = np.array([[[0.05, 0.1, 0.2, 1.0], [0.9, 0.8, 0.7, 1.0]]])
+    else:  # 4 x 4 (u = s, v = F): bright last column and row against a dark first one
+        px = np.full((4, 4, 4), 1.0)
+        px[:, 0, :3] = 0.05
+        px[0, :, :3] = (1.0, 0.2, 0.2)
+        px[:, 3, :3] = (1.5, 1.2, 0.9)
+    return px
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("role", ["lightwarp", "phongwarp"])
+@pytest.mark.parametrize("clamp", [False, True])
+def test_warp_addressing_follows_the_vtf_clamp_flags(empty_scene, tmp_path, role, clamp):
+    """spec §2.4/§2.7 warps, §4 item 6: the warp wraps unless the VTF sets CLAMPS/CLAMPT, in the
+    group as in the model; the other addressing is the known-wrong variant."""
+    m = _lit_material(roles=("base", role), half_lambert=role == "phongwarp", fresnel_ranges=(0.0, 0.5, 1.2))
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"),
+           role: _tex(role, _warp(role), clamp_s=clamp, clamp_t=clamp)}
+    r = _render_plane(m, tex, tmp_path)
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    flipped = dict(tex)
+    flipped[role] = dataclasses.replace(tex[role], clamp_s=not clamp, clamp_t=not clamp)
+    assert _error(r, _model(m, flipped, r).rgb) > 1.0

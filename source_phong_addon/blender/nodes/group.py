@@ -79,11 +79,11 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
     return s
 
 
-def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, bool]] | None = None) -> Any:
+def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, bool, bool]] | None = None) -> Any:
     """The node group for ``spec``: reused when it exists (same specialisation, same datablock).
 
-    ``images``: role -> (bpy image, clamp) for the textures sampled inside the group (warps,
-    envmap); their names are part of ``spec``.
+    ``images``: role -> (bpy image, clamp s, clamp t) for the textures sampled inside the group
+    (warps, envmap); their names and the warps' clamp flags are part of ``spec``.
     """
     existing = bpy.data.node_groups.get(spec.name)
     if existing is not None and existing.get("source_phong_spec") == repr(spec):
@@ -166,10 +166,11 @@ class _ShaderBody:
         return node.outputs[0]
 
     def texture(self, role: str, vector: Value) -> Any:
-        """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py);
-        ``images[role]`` = (image, clamp)."""
-        image, clamp = self.images[role]
-        return bilinear(self.g, image, vector, clamp_s=clamp, clamp_t=clamp, alpha=False)[0]
+        """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py): wrap
+        or clamp per axis as the VTF's flags say (spec §4 item 6), which the specialisation records."""
+        image = self.images[role][0]
+        clamp_s, clamp_t = getattr(self.spec, f"{role}_clamp")
+        return bilinear(self.g, image, vector, clamp_s=clamp_s, clamp_t=clamp_t, alpha=False)[0]
 
     def build(self) -> None:
         g, spec = self.g, self.spec

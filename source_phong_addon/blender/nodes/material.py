@@ -69,17 +69,17 @@ def build_material(
 
     kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
     tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
-    group_images: dict[str, tuple[Any, bool]] = {}
+    group_images: dict[str, tuple[Any, bool, bool]] = {}
     for role in ("lightwarp", "phongwarp"):
         if role in tex and material.has(role):
             t = tex[role]
-            group_images[role] = (images_mod.texture_image(t), t.clamp_s or role == "lightwarp")
+            group_images[role] = (images_mod.texture_image(t), bool(t.clamp_s), bool(t.clamp_t))
     env_tex = tex.get("envmap")
     if material.envmap is not None and env_tex is not None and env_tex.is_cubemap and not env_tex.stand_in:
-        group_images["envmap"] = (images_mod.cube_atlas(env_tex), True)  # faces clamp (sampling.cube)
+        group_images["envmap"] = (images_mod.cube_atlas(env_tex), True, True)  # faces clamp (sampling.cube)
     spec = specialise(
-        material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber,
-        roles=frozenset(tex),
+        material, kinds, images={r: im[0].name for r, im in group_images.items()}, uber=uber,
+        roles=frozenset(tex), clamps={r: (im[1], im[2]) for r, im in group_images.items()},
     )
     group = build_group(spec, bpy, group_images)
 

@@ -31,6 +31,9 @@ class Specialisation:
     rim_mask: bool = False
     lightwarp: str = ""  # image name of the light warp ("" = none)
     phongwarp: str = ""
+    # (clamp s, clamp t) of each warp: the VTF's CLAMPS/CLAMPT flags address it (spec §4 item 6), as the model
+    lightwarp_clamp: tuple[bool, bool] = (False, False)
+    phongwarp_clamp: tuple[bool, bool] = (False, False)
     envmap: str = ""
     # spec §2.9: "" (no SELFILLUM combo), "alpha" (mask = base alpha), "mask" ($selfillummask
     # texture, per RGB channel) or "fresnel" ($selfillumfresnel: vertex-normal Fresnel x base alpha)
@@ -73,6 +76,7 @@ def specialise(
     images: Mapping[str, str] | None = None,
     uber: bool = False,
     roles: frozenset[str] | set[str] | None = None,
+    clamps: Mapping[str, tuple[bool, bool]] | None = None,
 ) -> Specialisation:
     """The features ``material`` needs with ``lights`` (kinds, in slot order).
 
@@ -80,6 +84,7 @@ def specialise(
     (light warp, phong warp, envmap), so that a different warp texture is a different group.
     ``roles``: the texture roles actually decoded (default: every slot of the material); a
     slot without a texture is the engine's stand-in, i.e. a constant (spec §1.1).
+    ``clamps``: role -> the (CLAMPS, CLAMPT) flags of the warp textures (default: wrap both).
     """
     if len(lights) > MAX_LIGHTS:
         raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
@@ -87,6 +92,7 @@ def specialise(
         if kind not in ("point", "spot", "sun"):
             raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
     images = dict(images or {})
+    clamps = dict(clamps or {})
     m = material
 
     def has(role: str) -> bool:
@@ -125,6 +131,8 @@ def specialise(
             rim_mask=True,
             lightwarp=images.get("lightwarp", ""),
             phongwarp=images.get("phongwarp", ""),
+            lightwarp_clamp=clamps.get("lightwarp", (False, False)),
+            phongwarp_clamp=clamps.get("phongwarp", (False, False)),
             envmap=images.get("envmap", "") if m.envmap is not None else "",
             selfillum=selfillum,
             blend_tint=m.blend_tint_by_base_alpha,
@@ -146,6 +154,8 @@ def specialise(
         rim_mask=rim_mask,
         lightwarp=images.get("lightwarp", "") if has("lightwarp") else "",
         phongwarp=images.get("phongwarp", "") if has("phongwarp") else "",
+        lightwarp_clamp=clamps.get("lightwarp", (False, False)) if has("lightwarp") else (False, False),
+        phongwarp_clamp=clamps.get("phongwarp", (False, False)) if has("phongwarp") else (False, False),
         envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
         selfillum=selfillum,
         blend_tint=m.blend_tint_by_base_alpha,
