@@ -26,6 +26,7 @@ from ..core.params import SourceMaterial
 from ..core.texture import Texture
 from . import images as images_mod
 from .nodes.graph import Graph
+from .nodes.material import linear_texture
 from .nodes.sampling import TAPS, bilinear
 
 PROP = "sp_proxy_{}"
@@ -148,7 +149,7 @@ class _Driver:
 def _image_nodes(tree: Any, tex: Texture | None) -> list[Any]:
     if tex is None:
         return []
-    key = images_mod.image_key(tex)
+    key = images_mod.image_key(linear_texture(tex, decode=False))  # the image the lookups read
     return [n for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage" and n.image is not None
             and n.image.get(images_mod.KEY) == key]
 
@@ -184,7 +185,7 @@ def _animate(g: Graph, nodes: list[Any], tex: Texture, sel: Any) -> None:
     """Replace each lookup of ``tex`` (4 taps between a taps group and a bilinear mix group, or one
     Linear image node) by the exact lookup of its frame atlas at frame ``sel``."""
     tree = g.tree
-    atlas = images_mod.frame_atlas(tex)
+    atlas = images_mod.frame_atlas(linear_texture(tex))  # sRGB decoded per texel (spec Q5)
     lookups: dict[str, tuple[Any, list[Any], Any]] = {}  # name -> (vector source node, nodes, outputs node)
     for img in nodes:
         src = img.inputs["Vector"].links[0].from_node if img.inputs["Vector"].is_linked else None

@@ -126,13 +126,17 @@ def test_images_are_shared_and_set_up_for_data(empty_scene):
     build_material(m, tex, light_kinds=("point",))
     build_material(dataclasses.replace(m, boost=3.0), tex, light_kinds=("point",))
     assert len(bpy.data.images) == 2
-    img = bpy.data.images["t/base"]
+    img = bpy.data.images["t/base (linear)"]
     assert img.alpha_mode == "CHANNEL_PACKED" and img.colorspace_settings.name == "Non-Color"
-    assert img["source_phong_colour_space"] == "sRGB"
+    assert img["source_phong_colour_space"] == "raw"  # decoded per texel (spec Q5)
     px = np.empty(8 * 8 * 4, np.float32)
     img.pixels.foreach_get(px)
-    # row 0 of the core texture (top) is Blender's last row
-    assert np.allclose(px.reshape(8, 8, 4)[7], tex["base"].pixels[0, 0])
+    # row 0 of the core texture (top) is Blender's last row; rgb decoded, alpha as stored
+    from source_phong_addon.core.model import srgb_to_linear
+
+    top = tex["base"].pixels[0, 0]
+    assert np.allclose(px.reshape(8, 8, 4)[7], np.concatenate([srgb_to_linear(top[:, :3]), top[:, 3:]], -1))
+    assert np.array_equal(bpy.data.images["t/bump"].pixels[:4], tex["bump"].pixels[0, -1, 0])
 
 
 def test_light_drivers_follow_the_blender_light(empty_scene):
@@ -240,7 +244,7 @@ def test_textures_are_filtered_exactly_from_closest_taps(empty_scene):
     trees = [mat.node_tree, *bpy.data.node_groups]
     images = [n for t in trees for n in t.nodes if n.bl_idname == "ShaderNodeTexImage"]
     assert images and all(n.interpolation == "Closest" for n in images)
-    assert sum(n.image.name == "t/base" for n in images) == 4
+    assert sum(n.image.name == "t/base (linear)" for n in images) == 4
 
 
 def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
@@ -251,7 +255,7 @@ def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
 
     mat = build_material(m, tex, light_kinds=("point",))
     names = {n.image.name for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage"}
-    assert names == {"t/base"}
+    assert names == {"t/base (linear)"}
 
 
 def test_envmap_cube_atlas_and_scale(empty_scene):
@@ -306,10 +310,14 @@ def _render_plane(m, tex, tmp_path, engine="cycles", name="r"):
 
 
 def _model(m, tex, result):
+    """The model on the render's plane; sRGB textures given to it decoded per texel (spec Q5), so
+    the expectation is the engine's order whichever order the model itself uses."""
+    from source_phong_addon.blender.nodes.material import linear_texture
     from source_phong_addon.core.model import evaluate
 
     s = result.scene
-    return evaluate(m, tex, _plane_frame(result), s.camera.position, s.lights, s.ambient_cube)
+    linear = {role: linear_texture(t) for role, t in tex.items()}
+    return evaluate(m, linear, _plane_frame(result), s.camera.position, s.lights, s.ambient_cube)
 
 
 def _error(result, rgb, alpha=None):
@@ -452,3 +460,34 @@ def test_warp_addressing_follows_the_vtf_clamp_flags(empty_scene, tmp_path, role
     flipped = dict(tex)
     flipped[role] = dataclasses.replace(tex[role], clamp_s=not clamp, clamp_t=not clamp)
     assert _error(r, _model(m, flipped, r).rgb) > 1.0
+
+
+def _checker(n=4, lo=0.1, hi=0.9):
+    i = np.add.outer(np.arange(n), np.arange(n)) % 2
+    px = np.ones((n, n, 4), np.float32)
+    px[..., :3] = np.where(i[..., None] == 1, hi, lo)
+    return px
+
+
+def _albedo_only(tex_roles=("base",)):
+    """Phong boost 0 and $selfillum with an opaque base: the output is the albedo itself (spec
+    §2.9: Dc = lerp(Dc, tint · albedo, base.a = 1), tint 1), so a render shows the base lookup."""
+    return _lit_material(roles=tex_roles, boost=0.0, selfillum=SelfIllum((1.0, 1.0, 1.0)))
+
+
+@pytest.mark.render
+def test_srgb_texels_are_decoded_before_filtering(empty_scene, tmp_path):
+    """spec Q5: each texel decoded, then the bilinear blend. The expectation is computed from the
+    spec alone (core.texture.sample of the decoded texels at the render's UVs); decoding after the
+    filter (the order of Cycles' own sRGB images) is the known-wrong variant."""
+    from source_phong_addon.blender.nodes.material import linear_texture
+    from source_phong_addon.core.model import srgb_to_linear
+    from source_phong_addon.core.texture import sample
+
+    m = _albedo_only()
+    tex = {"base": _tex("base", _checker(), "sRGB")}
+    r = _render_plane(m, tex, tmp_path)
+    uv = r.gbuffer.uv
+    assert _error(r, sample(linear_texture(tex["base"]), uv)[..., :3]) <= CYCLES_BOUND
+    # measured on this 4 x 4 checker (0.1 / 0.9): decoding after the filter is 48.6/255 off (73.2 at 0 / 1)
+    assert _error(r, srgb_to_linear(sample(tex["base"], uv)[..., :3])) > 20.0

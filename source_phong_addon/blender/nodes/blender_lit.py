@@ -104,7 +104,7 @@ def build_blender_lit(
     adds the render harness's AOVs.
     """
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, srgb_decode
+    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs
 
     if lobe not in LOBES:
         raise ValueError(f"lobe {lobe!r}: expected one of {LOBES}")
@@ -130,9 +130,7 @@ def build_blender_lit(
     need_bump = "bump" in tex and not (c.fast or c.bamask)
     sampled = {r: _image_lookup(g, tex[r], uv) for r, want in
                (("base", "base" in tex), ("bump", need_bump), ("exponent", need_exp)) if want}
-    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
-    if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb)
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
     e_rgb, _ = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
     normal = _shading_normal(g, material, bump_rgb)

@@ -7,10 +7,14 @@ and (for the render harness) the G-buffer AOVs. The group owns the lighting (gro
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from ...core.ambient_cube import AmbientCube
+from ...core.model import srgb_to_linear
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
 from .. import images as images_mod
@@ -100,9 +104,7 @@ def build_material(
     native = engine == "cycles"
     sampled = {role: _image_lookup(g, tex[role], uv, native) for role in needed
                if role in tex and needed[role]}
-    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
-    if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb)
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
 
     normal = _shading_normal(g, material, bump_rgb)
@@ -218,67 +220,47 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
         put("Selfillum Brightness", hi)
 
 
-SRGB_GROUP = "Source Phong sRGB decode"
-SRGB_THRESHOLD = 0.04045
+LINEAR_SUFFIX = " (linear)"
 
 
-def srgb_decode(g: Graph, rgb: Any) -> Any:
-    """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), in 6 vector nodes:
-    c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4, the branch chosen per channel by
-    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it, c <= 1.04).
-    A constant (a 1x1 texture folded at build time) is decoded here, with no node."""
-    if is_const(rgb):
-        return _srgb_const(rgb)
-    group = _srgb_group()
-    node = g.node("ShaderNodeGroup")
-    node.node_tree = group
-    g.links.new(rgb, node.inputs[0])
-    return node.outputs[0]
+def linear_texture(texture: Texture, decode: bool = True) -> Texture:
+    """``texture`` as the lookups read it: an sRGB texture with each texel decoded to linear
+    (alpha untouched), renamed and tagged raw; any other texture unchanged. ``decode`` False
+    keeps the stored pixels (only the name and image key, to find its image).
+
+    spec Q5: the engine decodes each texel, then filters. A lookup of an sRGB-encoded image
+    cannot do that in Blender: Cycles interpolates a byte sRGB image and then converts the
+    result (kernel/svm/image.h ``svm_image_texture``: ``kernel_image_interp``, then
+    ``color_srgb_to_linear_v4``), and a decode after our own 4-tap filter is just as late. A
+    linear float image filtered in float (Cycles' Linear lookup, or the 4 taps) is the
+    engine's order in both engines, and needs no decode nodes."""
+    if texture.colour_space != "sRGB":
+        return texture
+    linear = dataclasses.replace(texture, path=texture.path + LINEAR_SUFFIX, format="",
+                                 source_file=(texture.source_file or texture.path) + LINEAR_SUFFIX,
+                                 colour_space="raw", stand_in=False)
+    if not decode:
+        return linear
+    px = texture.pixels.astype(np.float64)
+    px[..., :3] = srgb_to_linear(px[..., :3])  # spec §2.14 sRGB -> linear, per texel
+    return dataclasses.replace(linear, pixels=px.astype(np.float32))
 
 
-def _srgb_const(rgb: tuple) -> tuple[float, float, float]:
-    from ...core.model import srgb_to_linear
-
-    return tuple(float(v) for v in srgb_to_linear(rgb[:3]))  # type: ignore[return-value]
-
-
-def _srgb_group() -> Any:
+def linear_image(texture: Texture) -> Any:
+    """The bpy image of :func:`linear_texture` (decoded once, then shared)."""
     import bpy
 
-    group = bpy.data.node_groups.get(SRGB_GROUP)
-    if group is not None and group.get("source_phong_version") == 3:
-        return group
-    if group is None:
-        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
-        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
-        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
-    group.nodes.clear()
-    group["source_phong_version"] = 3
-    sg = Graph(group)
-    inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
-    c = inp.outputs[0]
-    low = sg.vscale(c, 1.0 / 12.92)  # a Mix node: cheaper than Vector Math in Cycles' SVM
-    shifted = sg.node("ShaderNodeVectorMath", operation="MULTIPLY_ADD")
-    sg.links.new(c, shifted.inputs[0])
-    shifted.inputs[1].default_value = (1.0 / 1.055,) * 3
-    shifted.inputs[2].default_value = (0.055 / 1.055,) * 3
-    gamma = sg.node("ShaderNodeGamma")  # pow per channel for a positive base (both engines)
-    sg.links.new(shifted.outputs[0], gamma.inputs["Color"])
-    gamma.inputs["Gamma"].default_value = 2.4
-    step = sg.node("ShaderNodeVectorMath", operation="CEIL")
-    sg.links.new(sg.vmath("SUBTRACT", c, (SRGB_THRESHOLD,) * 3), step.inputs[0])
-    mix = sg.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=True)
-    sg.links.new(step.outputs[0], mix.inputs[1])
-    sg.links.new(low, mix.inputs[4])
-    sg.links.new(gamma.outputs[0], mix.inputs[5])
-    sg.links.new(mix.outputs[1], out.inputs[0])
-    return group
+    named = linear_texture(texture, decode=False)
+    found = bpy.data.images.get(images_mod.image_name(named))
+    if found is not None and found.get(images_mod.KEY) == images_mod.image_key(named):
+        return found
+    return images_mod.texture_image(linear_texture(texture))
 
 
 def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> tuple[Any, Any]:
     """Exact bilinear (sampling.py) of the texture's image at the mesh UV; ``native``: Cycles' own
     Linear lookup where it is the same filter (CPU float bilinear, one extension for both axes)."""
-    image = images_mod.texture_image(texture)
+    image = linear_image(texture)
     exact = not (native and texture.clamp_s == texture.clamp_t)
     return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact)
 
