@@ -491,3 +491,80 @@ def test_srgb_texels_are_decoded_before_filtering(empty_scene, tmp_path):
     assert _error(r, sample(linear_texture(tex["base"]), uv)[..., :3]) <= CYCLES_BOUND
     # measured on this 4 x 4 checker (0.1 / 0.9): decoding after the filter is 48.6/255 off (73.2 at 0 / 1)
     assert _error(r, srgb_to_linear(sample(tex["base"], uv)[..., :3])) > 20.0
+
+
+def _opacity_case(**kw):
+    """A base whose alpha runs 0.05 .. 1 across u (the ramp the opacity rules read)."""
+    m = _lit_material(**kw)
+    return m, {"base": _tex("base", _smooth_base(alpha_lo=0.05), "sRGB")}
+
+
+def _beauty_alpha(r):
+    from source_phong_addon.harness.compare import interior
+
+    return r.layers["beauty"][..., 3], interior(r.gbuffer.coverage)
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("mode", ["opaque", "translucent", "alphatest", "additive"])
+def test_opacity_follows_the_engine(empty_scene, tmp_path, mode):
+    """Contract opacity rules: opaque draws alpha 1 whatever the base alpha; $translucent blends with
+    the §2.12 alpha; $alphatest keeps alpha >= $alphatestreference (0.6 here), nothing else;
+    $additive adds colour x alpha and hides nothing (alpha 0 on a transparent film)."""
+    kw = {"translucent": dict(translucent=True), "alphatest": dict(alpha_test=True), "opaque": {},
+          "additive": {}}[mode]
+    m, tex = _opacity_case(**kw)
+    if mode == "alphatest":
+        m = _with(m, alpha_test_reference=0.6)
+    if mode == "additive":
+        m = _with(m, additive=True)
+    r = _render_plane(m, tex, tmp_path)
+    want = _model(m, tex, r)
+    a, inside = _beauty_alpha(r)
+    base_alpha = want.alpha  # the §2.12 alpha: base alpha x $alpha here
+    if mode == "opaque":
+        assert np.all(a[inside] == 1.0) and base_alpha[inside].min() < 0.2
+        assert _error(r, want.rgb) <= CYCLES_BOUND
+    elif mode == "translucent":
+        assert np.abs(a - base_alpha)[inside].max() < 1e-5
+        assert _error(r, want.rgb, base_alpha) <= CYCLES_BOUND
+    elif mode == "alphatest":
+        kept = base_alpha >= 0.6
+        clear = np.abs(base_alpha - 0.6) > 1e-3  # away from the threshold, where float32 may flip
+        assert np.all(a[inside & clear] == kept[inside & clear]) and kept[inside].any() and (~kept[inside]).any()
+        assert _error(r, want.rgb, kept) <= CYCLES_BOUND
+    else:
+        assert np.all(a[inside] == 0.0)
+        assert _error(r, want.rgb, base_alpha) <= CYCLES_BOUND
+
+
+def _with(m, **fields):
+    """``m`` with contract fields the resolver may not have yet (read with getattr by the nodes)."""
+    try:
+        return dataclasses.replace(m, **fields)
+    except TypeError:
+        m = dataclasses.replace(m)
+        for k, v in fields.items():
+            object.__setattr__(m, k, v)
+        return m
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("nocull", [False, True])
+def test_back_faces_are_culled_unless_nocull(empty_scene, render_cycles, nocull):
+    """The engine culls back faces unless $nocull: the canonical plane turned over shows only its
+    back to the camera, so it is drawn (alpha 1) with $nocull and is absent (alpha 0) without."""
+    import math
+
+    from source_phong_addon.blender.nodes import build_material
+    from source_phong_addon.harness.scenes import build_scene
+
+    canon = build_scene("plane", empty_scene)
+    m = _with(_lit_material(roles=()), nocull=nocull)
+    mat = build_material(m, {}, lights=canon.lights, ambient=canon.ambient)
+    assert mat.use_backface_culling is not nocull
+    canon.obj.data.materials.append(mat)
+    canon.obj.rotation_euler = (math.pi, 0.0, 0.0)
+    alpha = render_cycles(empty_scene)[..., 3]
+    assert alpha.max() == (1.0 if nocull else 0.0)
+    assert (alpha == 1.0).sum() > (RES * RES // 8 if nocull else -1)

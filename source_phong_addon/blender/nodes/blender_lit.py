@@ -104,7 +104,7 @@ def build_blender_lit(
     adds the render harness's AOVs.
     """
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs
+    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, apply_opacity
 
     if lobe not in LOBES:
         raise ValueError(f"lobe {lobe!r}: expected one of {LOBES}")
@@ -162,18 +162,8 @@ def build_blender_lit(
             shaders.append(glossy_lobe(g, normal, ndv, weight, k, table, distribution))
 
     shader = _sum_shaders(g, shaders)
-    if _uses_alpha(material):
-        alpha = _alpha(g, material, c, base_a)
-        if material.alpha_test:
-            alpha = g.math("GREATER_THAN", alpha, 0.5)
-        transparent = g.node("ShaderNodeBsdfTransparent")
-        mix = g.node("ShaderNodeMixShader")
-        g.feed(mix.inputs[0], alpha)
-        g.links.new(transparent.outputs[0], mix.inputs[1])
-        g.links.new(shader, mix.inputs[2])
-        shader = mix.outputs[0]
-        if hasattr(mat, "surface_render_method"):
-            mat.surface_render_method = "BLENDED"
+    alpha = _alpha(g, material, c, base_a) if _uses_alpha(material) else 1.0
+    shader = apply_opacity(g, mat, material, shader, alpha, engine)  # the engine's blending and culling
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(shader, out.inputs["Surface"])
     if gbuffer:

@@ -21,7 +21,7 @@ from .. import images as images_mod
 from .graph import Graph, Value, is_const
 from .group import build_group
 from .sampling import bilinear
-from .specialise import Specialisation, specialise
+from .specialise import Specialisation, opacity, specialise
 
 # G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
 # written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
@@ -152,23 +152,65 @@ def build_material(
     # EEVEE's beauty is float16 and saturates at 65504; clamp there so both engines agree
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     emit.inputs["Strength"].default_value = 1.0
-    shader = emit.outputs[0]
-    if spec.alpha:
-        transparent = g.node("ShaderNodeBsdfTransparent")
-        mix = g.node("ShaderNodeMixShader")
-        alpha = node.outputs["Alpha"]
-        if material.alpha_test:
-            alpha = g.math("GREATER_THAN", alpha, 0.5)  # $alphatestreference default (spec §1.1)
-        tree.links.new(alpha, mix.inputs[0])
-        tree.links.new(transparent.outputs[0], mix.inputs[1])
-        tree.links.new(shader, mix.inputs[2])
-        shader = mix.outputs[0]
-        if hasattr(mat, "surface_render_method"):
-            mat.surface_render_method = "BLENDED"  # EEVEE: exact blending, not dithered
+    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine)
     tree.links.new(shader, out.inputs["Surface"])
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
     return mat
+
+
+def apply_opacity(g: Graph, mat: Any, material: SourceMaterial, shader: Any, alpha: Value,
+                  engine: str | None = None) -> Any:
+    """The surface shader written the engine's way (``specialise.opacity``), and its culling.
+
+    * opaque: the shader itself (alpha 1, whatever the base alpha holds);
+    * clip ($alphatest): drawn where alpha >= $alphatestreference (D3D's GREATEREQUAL test),
+      transparent elsewhere; also scaled by alpha when the material blends as well;
+    * blend ($translucent, $alpha < 1): alpha over what is behind;
+    * add ($additive): colour x alpha added to what is behind (SRCALPHA, ONE; alpha is 1 on an
+      opaque base, i.e. ONE, ONE), nothing hidden: Transparent + the scaled shader.
+    EEVEE renders blend and add BLENDED (exact, sorted), the rest DITHERED (exact for alpha 0/1).
+    Back faces are culled unless $nocull: ``use_backface_culling`` for EEVEE; Cycles ignores it,
+    so builds that may render in Cycles (engine None or "cycles") make back faces transparent."""
+    mode = opacity(material)
+    if mode == "add":
+        if not (is_const(alpha) and alpha == 1.0):
+            zero = g.node("ShaderNodeMixShader")  # alpha x shader: a mix with no shader (black, clear)
+            g.feed(zero.inputs[0], alpha)
+            g.links.new(shader, zero.inputs[2])
+            shader = zero.outputs[0]
+        add = g.node("ShaderNodeAddShader")
+        g.links.new(g.node("ShaderNodeBsdfTransparent").outputs[0], add.inputs[0])
+        g.links.new(shader, add.inputs[1])
+        shader = add.outputs[0]
+    elif mode != "opaque":
+        factor = alpha
+        if material.alpha_test:
+            ref = float(getattr(material, "alpha_test_reference", 0.5))
+            passed = g.sub(1.0, g.math("LESS_THAN", alpha, ref))  # alpha >= ref
+            factor = g.mul(passed, alpha) if mode == "blend" else passed
+        shader = _mix_transparent(g, factor, shader, transparent_at=0.0)
+    if hasattr(mat, "surface_render_method"):
+        method = "BLENDED" if mode in ("blend", "add") else "DITHERED"
+        if mat.surface_render_method != method:
+            mat.surface_render_method = method
+    nocull = bool(getattr(material, "nocull", False))
+    mat.use_backface_culling = not nocull
+    if not nocull and engine != "eevee":
+        backfacing = g.node("ShaderNodeNewGeometry").outputs["Backfacing"]
+        shader = _mix_transparent(g, backfacing, shader, transparent_at=1.0)
+    return shader
+
+
+def _mix_transparent(g: Graph, factor: Value, shader: Any, transparent_at: float) -> Any:
+    """Mix ``shader`` with a Transparent BSDF: transparent where ``factor`` is ``transparent_at``."""
+    mix = g.node("ShaderNodeMixShader")
+    g.feed(mix.inputs[0], factor)
+    transparent = g.node("ShaderNodeBsdfTransparent").outputs[0]
+    first, second = (transparent, shader) if transparent_at == 0.0 else (shader, transparent)
+    g.links.new(first, mix.inputs[1])
+    g.links.new(second, mix.inputs[2])
+    return mix.outputs[0]
 
 
 def new_material(name: str) -> tuple[Any, Graph]:

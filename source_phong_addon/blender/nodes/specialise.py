@@ -176,6 +176,19 @@ def _selfillum(m: SourceMaterial, has_mask: bool) -> Literal["", "alpha", "mask"
     return "mask" if has_mask else "alpha"
 
 
+Opacity = Literal["opaque", "clip", "blend", "add"]
+
+
+def opacity(m: SourceMaterial) -> Opacity:
+    """How the engine writes the material: $additive adds (SRCALPHA, ONE), $translucent or $alpha < 1
+    blends, $alphatest clips at $alphatestreference, anything else is opaque (alpha 1)."""
+    if getattr(m, "additive", False):
+        return "add"
+    if m.translucent or m.alpha < 1.0:
+        return "blend"
+    return "clip" if m.alpha_test else "opaque"
+
+
 def uses_alpha(m: SourceMaterial) -> bool:
-    """The engine blends or alpha-tests only with $translucent / $alphatest / $alpha < 1."""
-    return bool(m.translucent or m.alpha_test or m.alpha < 1.0)
+    """The output alpha matters (otherwise the material is opaque: alpha 1)."""
+    return opacity(m) != "opaque"
