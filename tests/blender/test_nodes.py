@@ -320,15 +320,17 @@ def _model(m, tex, result):
     return evaluate(m, linear, _plane_frame(result), s.camera.position, s.lights, s.ambient_cube)
 
 
-def _error(result, rgb, alpha=None):
-    """Max |render - expected| in 8-bit sRGB levels on interior pixels; expected straight rgb, alpha."""
+def _error(result, rgb, alpha=None, where=None):
+    """Max |render - expected| in 8-bit sRGB levels on interior pixels (and ``where``); expected
+    straight rgb times ``alpha``."""
     from source_phong_addon.harness.compare import interior, metrics
 
     cov = result.gbuffer.coverage
     a = np.ones(cov.shape) if alpha is None else np.asarray(alpha)
     expected = np.clip(rgb, 0.0, 1.0) * a[..., None]  # the beauty is premultiplied
-    mt = metrics(result.layers["beauty"][..., :3], expected, interior(cov))
-    assert mt.pixels > RES * RES // 8, mt
+    inside = interior(cov) if where is None else interior(cov) & where
+    mt = metrics(result.layers["beauty"][..., :3], expected, inside)
+    assert mt.pixels > RES * RES // 16, mt
     return mt.max_all
 
 
@@ -568,3 +570,109 @@ def test_back_faces_are_culled_unless_nocull(empty_scene, render_cycles, nocull)
     alpha = render_cycles(empty_scene)[..., 3]
     assert alpha.max() == (1.0 if nocull else 0.0)
     assert (alpha == 1.0).sum() > (RES * RES // 8 if nocull else -1)
+
+
+# --- the same rules in EEVEE (one subprocess renders every case: EEVEE is slow, and may hang) ----
+
+EEVEE_TIMEOUT = 600
+# EEVEE writes its beauty as float16: one half-float step (2^-11 relative) of a value <= 1 is at
+# most 255 * (1.055 / 2.4) * 2^-11 = 0.055 sRGB levels; two steps leave room for llvmpipe's
+# float32 exp2/log2 in pow (blender_headless.md measured 0.046 against float64).
+EEVEE_BOUND = 2 * 255 * (1.055 / 2.4) * 2.0**-11
+
+
+def _eevee_cases() -> dict:
+    """name -> (material, textures): one case per rule above, on the plane."""
+    cases = {}
+    for variant in ("mask", "fresnel"):
+        kw = dict(SELFILLUM_CASES[variant])
+        m = _lit_material(**kw)
+        cases[f"selfillum_{variant}"] = (m, _selfillum_textures(m))
+    lit_tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "bump": _tex("bump", _bump())}
+    cases["lambert"] = (_lit_material(roles=("base", "bump"), half_lambert=False), lit_tex)
+    cases["luminance_mask"] = (_lit_material(roles=("base", "bump"), luminance_phong_mask=0.7), lit_tex)
+    cases["lightwarp_wrap"] = (_lit_material(roles=("base", "lightwarp"), half_lambert=False),
+                               {"base": lit_tex["base"], "lightwarp": _tex("lightwarp", _warp("lightwarp"))})
+    cases["flat_normal"] = (_lit_material(exponent=Exponent("constant", 4.0), boost=4.0, fresnel_ranges=(1.0,) * 3),
+                            {"base": _tex("base", np.full((2, 2, 4), 0.1), "sRGB")})
+    cases["srgb_checker"] = (_albedo_only(), {"base": _tex("base", _checker(), "sRGB")})
+    for mode, kw in (("translucent", dict(translucent=True)), ("alphatest", dict(alpha_test=True)),
+                     ("additive", {})):
+        m, tex = _opacity_case(**kw)
+        cases[mode] = (_with(m, additive=True) if mode == "additive" else m, tex)
+    return cases
+
+
+def _expected_alpha(m, want):
+    """The coverage the engine writes (specialise.opacity), and the factor on the straight colour."""
+    from source_phong_addon.blender.nodes.specialise import opacity
+
+    mode = opacity(m)
+    if mode == "opaque":
+        return np.ones(want.alpha.shape), np.ones(want.alpha.shape)
+    if mode == "clip":
+        kept = (want.alpha >= getattr(m, "alpha_test_reference", 0.5)).astype(float)
+        return kept, kept
+    return (np.zeros(want.alpha.shape) if mode == "add" else want.alpha), want.alpha
+
+
+def _opaque(m):
+    """``m`` drawn opaque: EEVEE writes no render passes (our G-buffer AOVs) for BLENDED surfaces,
+    so a blended case reads its G-buffer from this render of the same mesh and camera."""
+    return _with(m, translucent=False, alpha_test=False, additive=False)
+
+
+def _eevee_worker(out: str) -> None:
+    from source_phong_addon.blender.nodes.specialise import opacity
+    from source_phong_addon.harness.render import render_material
+
+    for name, (m, tex) in _eevee_cases().items():
+        render_material(m, tex, scene_name="plane", engine="eevee", resolution=RES, out=Path(out) / f"{name}.exr")
+        if opacity(m) in ("blend", "add"):
+            render_material(_opaque(m), tex, scene_name="plane", engine="eevee", resolution=RES,
+                            out=Path(out) / f"{name}_frame.exr")
+
+
+@pytest.fixture(scope="module")
+def eevee_renders(tmp_path_factory):
+    import subprocess
+    import sys
+    import types
+
+    from source_phong_addon.core.scene import read_gbuffer, read_scene
+
+    out = tmp_path_factory.mktemp("eevee_rules")
+    repo = Path(__file__).resolve().parents[2]
+    script = f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import test_nodes; " \
+             f"test_nodes._eevee_worker({str(out)!r})"
+    proc = subprocess.run([sys.executable, "-c", script], cwd=repo, capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(repo)), timeout=EEVEE_TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    results = {}
+    for name in _eevee_cases():
+        scene = read_scene(out / f"{name}.json")
+        gb, beauty = read_gbuffer(out / f"{name}.exr", scene.gbuffer)
+        frame = out / f"{name}_frame.exr"
+        if frame.exists():
+            gb, _ = read_gbuffer(frame, scene.gbuffer)
+        results[name] = types.SimpleNamespace(gbuffer=gb, scene=scene, layers={"beauty": beauty})
+    return results
+
+
+@pytest.mark.render
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(_eevee_cases()))
+def test_eevee_follows_the_same_rules(empty_scene, eevee_renders, name):
+    """Each rule's case rendered by EEVEE matches the model (sRGB decoded per texel) within the
+    half-float bound, with the engine's coverage."""
+    from source_phong_addon.harness.compare import interior
+
+    m, tex = _eevee_cases()[name]
+    r = eevee_renders[name]
+    want = _model(m, tex, r)
+    coverage, factor = _expected_alpha(m, want)
+    inside = interior(r.gbuffer.coverage)
+    if name == "alphatest":  # EEVEE writes no G-buffer where the test discards: the kept pixels only
+        inside &= np.abs(want.alpha - getattr(m, "alpha_test_reference", 0.5)) > 1e-3
+    assert np.abs(r.layers["beauty"][..., 3] - coverage)[inside].max() <= 2.0**-10  # half float
+    assert _error(r, want.rgb, factor, where=inside) <= EEVEE_BOUND
