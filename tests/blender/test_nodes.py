@@ -676,3 +676,33 @@ def test_eevee_follows_the_same_rules(empty_scene, eevee_renders, name):
         inside &= np.abs(want.alpha - getattr(m, "alpha_test_reference", 0.5)) > 1e-3
     assert np.abs(r.layers["beauty"][..., 3] - coverage)[inside].max() <= 2.0**-10  # half float
     assert _error(r, want.rgb, factor, where=inside) <= EEVEE_BOUND
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("translucent", [False, True])
+def test_unlitgeneric_gets_its_own_group(empty_scene, tmp_path, translucent):
+    """UnlitGeneric is base x M (per-texel decoded base, gamma-table $color), alpha base.a x $alpha
+    when it blends, opaque otherwise; no lights, no Phong group. Expected values from those rules."""
+    import bpy
+
+    from source_phong_addon.blender.nodes.material import linear_texture
+    from source_phong_addon.core.texture import sample
+
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.9, 0.5, 0.25), alpha=0.8 if translucent else 1.0, translucent=translucent,
+                       textures={"base": TextureSlot("base", "t/base", "sRGB")})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.2), "sRGB")}
+    r = _render_plane(m, tex, tmp_path)
+    assert r.node_group.startswith("Source Unlit")
+    assert not [gr for gr in bpy.data.node_groups if gr.name.startswith("Source Phong L")]
+    texel = sample(linear_texture(tex["base"]), r.gbuffer.uv)
+    rgb = texel[..., :3] * np.asarray(m.color)
+    alpha = texel[..., 3] * m.alpha if translucent else None
+    assert _error(r, rgb, alpha) <= CYCLES_BOUND
+    if translucent:
+        from source_phong_addon.harness.compare import interior
+
+        inside = interior(r.gbuffer.coverage)
+        assert np.abs(r.layers["beauty"][..., 3] - alpha)[inside].max() < 1e-5
+    else:
+        assert _error(r, texel[..., :3]) > 10.0  # $color is applied

@@ -105,6 +105,10 @@ def build_blender_lit(
     """
 
     from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, apply_opacity
+    from .unlit import build_unlit_material, is_unlit
+
+    if is_unlit(material):  # no lighting to take part in: the same unlit material in both modes
+        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
 
     if lobe not in LOBES:
         raise ValueError(f"lobe {lobe!r}: expected one of {LOBES}")

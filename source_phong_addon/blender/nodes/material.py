@@ -71,6 +71,10 @@ def build_material(
     """
     import bpy
 
+    from .unlit import build_unlit_material, is_unlit
+
+    if is_unlit(material):  # its own terms (unlit.py), never the lit Phong group
+        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
     kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
     tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
     group_images: dict[str, tuple[Any, bool, bool]] = {}
