@@ -706,3 +706,19 @@ def test_unlitgeneric_gets_its_own_group(empty_scene, tmp_path, translucent):
         assert np.abs(r.layers["beauty"][..., 3] - alpha)[inside].max() < 1e-5
     else:
         assert _error(r, texel[..., :3]) > 10.0  # $color is applied
+
+
+def test_the_number_of_lights_is_a_static_combo(empty_scene):
+    """spec §3 NUM_LIGHTS 0..4: one group per light count (and kinds), each with exactly its slots;
+    a fifth light is refused (the engine folds it into the ambient cube)."""
+    from source_phong_addon.blender.nodes import specialise
+
+    names = set()
+    for n in range(5):
+        group = _group(_build(_material(), kinds=("point",) * n))
+        names.add(group.name)
+        slots = {s.name.split(" ")[1] for s in group.interface.items_tree if s.name.startswith("Light ")}
+        assert slots == {str(i) for i in range(n)}
+    assert len(names) == 5
+    with pytest.raises(ValueError, match="at most 4"):
+        specialise(_material(), ("point",) * 5)
