@@ -7,9 +7,9 @@ packed from the start, so an interactive import survives a save like a batch one
 else is a full-precision float buffer filled with one ``foreach_set`` (no half floats on the
 GPU), packed by Blender (OpenEXR) when the .blend is saved with packing. Blender never
 converts an in-memory float buffer's colour space, and it would do so in a different order in
-each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done per texel
-before filtering (spec Q5) into a float image of its own (nodes/material.py, ``linear_texture``):
-every image is tagged Non-Color, and ``image["source_phong_colour_space"]`` records its space.
+each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes,
+on each texel before the bilinear blend (spec Q5; nodes/sampling.py, ``bilinear(srgb=True)``):
+every image is tagged Non-Color, and ``image["source_phong_colour_space"]`` records the role's space.
 Alpha is channel-packed (never premultiplied: it carries the Phong mask or exponent data, not
 coverage). A file used by several materials becomes one image.
 """

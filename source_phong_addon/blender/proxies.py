@@ -26,7 +26,6 @@ from ..core.params import SourceMaterial
 from ..core.texture import Texture
 from . import images as images_mod
 from .nodes.graph import Graph
-from .nodes.material import linear_texture
 from .nodes.sampling import TAPS, bilinear
 
 PROP = "sp_proxy_{}"
@@ -149,7 +148,7 @@ class _Driver:
 def _image_nodes(tree: Any, tex: Texture | None) -> list[Any]:
     if tex is None:
         return []
-    key = images_mod.image_key(linear_texture(tex, decode=False))  # the image the lookups read
+    key = images_mod.image_key(tex)
     return [n for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage" and n.image is not None
             and n.image.get(images_mod.KEY) == key]
 
@@ -185,7 +184,7 @@ def _animate(g: Graph, nodes: list[Any], tex: Texture, sel: Any) -> None:
     """Replace each lookup of ``tex`` (4 taps between a taps group and a bilinear mix group, or one
     Linear image node) by the exact lookup of its frame atlas at frame ``sel``."""
     tree = g.tree
-    atlas = images_mod.frame_atlas(linear_texture(tex))  # sRGB decoded per texel (spec Q5)
+    atlas = images_mod.frame_atlas(tex)
     lookups: dict[str, tuple[Any, list[Any], Any]] = {}  # name -> (vector source node, nodes, outputs node)
     for img in nodes:
         src = img.inputs["Vector"].links[0].from_node if img.inputs["Vector"].is_linked else None
@@ -200,7 +199,7 @@ def _animate(g: Graph, nodes: list[Any], tex: Texture, sel: Any) -> None:
         uv = vector.links[0].from_socket if vector.is_linked else tuple(vector.default_value)
         alpha = outputs.outputs[1].is_linked
         rgb, a = bilinear(g, atlas, uv, clamp_s=tex.clamp_s, clamp_t=tex.clamp_t, alpha=alpha,
-                          frames=tex.frames, frame=sel)
+                          frames=tex.frames, frame=sel, srgb=tex.colour_space == "sRGB")  # per texel
         for out, new in zip(outputs.outputs[:2], (rgb, a), strict=True):
             for link in list(out.links):
                 g.feed(link.to_socket, new)

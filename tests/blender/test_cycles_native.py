@@ -34,7 +34,9 @@ def test_cycles_build_uses_one_linear_lookup_per_texture(empty_scene):
 
     m, tex = _sharp()
     native = _lookups(build_material(m, tex, light_kinds=("point",), engine="cycles"))
-    assert sorted(n.interpolation for n in native) == ["Linear", "Linear"]
+    # the sRGB base keeps its 4 taps: Cycles' lookup would decode after filtering (spec Q5)
+    assert sorted((n.image.name, n.interpolation) for n in native) == [("t/base", "Closest")] * 4 + [
+        ("t/bump", "Linear")]
     assert {n.extension for n in native} == {"REPEAT"}
     exact = _lookups(build_material(m, tex, light_kinds=("point",)))
     assert len(exact) == 8 and {n.interpolation for n in exact} == {"Closest"}
@@ -49,4 +51,4 @@ def test_cycles_build_keeps_the_4_tap_where_one_axis_clamps(empty_scene):
         "Closest"}
     m, tex = _sharp(clamp_s=True, clamp_t=True)
     native = _lookups(build_material(m, tex, light_kinds=("point",), engine="cycles"))
-    assert [(n.interpolation, n.extension) for n in native] == [("Linear", "EXTEND")] * 2
+    assert [(n.interpolation, n.extension) for n in native if n.image.name == "t/bump"] == [("Linear", "EXTEND")]

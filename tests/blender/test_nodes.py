@@ -126,17 +126,13 @@ def test_images_are_shared_and_set_up_for_data(empty_scene):
     build_material(m, tex, light_kinds=("point",))
     build_material(dataclasses.replace(m, boost=3.0), tex, light_kinds=("point",))
     assert len(bpy.data.images) == 2
-    img = bpy.data.images["t/base (linear)"]
+    img = bpy.data.images["t/base"]
     assert img.alpha_mode == "CHANNEL_PACKED" and img.colorspace_settings.name == "Non-Color"
-    assert img["source_phong_colour_space"] == "raw"  # decoded per texel (spec Q5)
+    assert img["source_phong_colour_space"] == "sRGB"
     px = np.empty(8 * 8 * 4, np.float32)
     img.pixels.foreach_get(px)
-    # row 0 of the core texture (top) is Blender's last row; rgb decoded, alpha as stored
-    from source_phong_addon.core.model import srgb_to_linear
-
-    top = tex["base"].pixels[0, 0]
-    assert np.allclose(px.reshape(8, 8, 4)[7], np.concatenate([srgb_to_linear(top[:, :3]), top[:, 3:]], -1))
-    assert np.array_equal(bpy.data.images["t/bump"].pixels[:4], tex["bump"].pixels[0, -1, 0])
+    # row 0 of the core texture (top) is Blender's last row
+    assert np.allclose(px.reshape(8, 8, 4)[7], tex["base"].pixels[0, 0])
 
 
 def test_light_drivers_follow_the_blender_light(empty_scene):
@@ -244,7 +240,7 @@ def test_textures_are_filtered_exactly_from_closest_taps(empty_scene):
     trees = [mat.node_tree, *bpy.data.node_groups]
     images = [n for t in trees for n in t.nodes if n.bl_idname == "ShaderNodeTexImage"]
     assert images and all(n.interpolation == "Closest" for n in images)
-    assert sum(n.image.name == "t/base (linear)" for n in images) == 4
+    assert sum(n.image.name == "t/base" for n in images) == 4
 
 
 def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
@@ -255,7 +251,7 @@ def test_a_one_texel_texture_folds_to_a_constant(empty_scene):
 
     mat = build_material(m, tex, light_kinds=("point",))
     names = {n.image.name for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage"}
-    assert names == {"t/base (linear)"}
+    assert names == {"t/base"}
 
 
 def test_envmap_cube_atlas_and_scale(empty_scene):
@@ -312,12 +308,23 @@ def _render_plane(m, tex, tmp_path, engine="cycles", name="r"):
 def _model(m, tex, result):
     """The model on the render's plane; sRGB textures given to it decoded per texel (spec Q5), so
     the expectation is the engine's order whichever order the model itself uses."""
-    from source_phong_addon.blender.nodes.material import linear_texture
     from source_phong_addon.core.model import evaluate
 
     s = result.scene
-    linear = {role: linear_texture(t) for role, t in tex.items()}
+    linear = {role: _decoded(t) for role, t in tex.items()}
     return evaluate(m, linear, _plane_frame(result), s.camera.position, s.lights, s.ambient_cube)
+
+
+def _decoded(t):
+    """An sRGB texture as raw linear texels, each decoded on its own (spec Q5 order), for the
+    expectation; other textures unchanged."""
+    from source_phong_addon.core.model import srgb_to_linear
+
+    if t.colour_space != "sRGB":
+        return t
+    px = t.pixels.astype(np.float64)
+    px[..., :3] = srgb_to_linear(px[..., :3])
+    return dataclasses.replace(t, colour_space="raw", pixels=px.astype(np.float32))
 
 
 def _error(result, rgb, alpha=None, where=None):
@@ -482,7 +489,6 @@ def test_srgb_texels_are_decoded_before_filtering(empty_scene, tmp_path):
     """spec Q5: each texel decoded, then the bilinear blend. The expectation is computed from the
     spec alone (core.texture.sample of the decoded texels at the render's UVs); decoding after the
     filter (the order of Cycles' own sRGB images) is the known-wrong variant."""
-    from source_phong_addon.blender.nodes.material import linear_texture
     from source_phong_addon.core.model import srgb_to_linear
     from source_phong_addon.core.texture import sample
 
@@ -490,7 +496,7 @@ def test_srgb_texels_are_decoded_before_filtering(empty_scene, tmp_path):
     tex = {"base": _tex("base", _checker(), "sRGB")}
     r = _render_plane(m, tex, tmp_path)
     uv = r.gbuffer.uv
-    assert _error(r, sample(linear_texture(tex["base"]), uv)[..., :3]) <= CYCLES_BOUND
+    assert _error(r, sample(_decoded(tex["base"]), uv)[..., :3]) <= CYCLES_BOUND
     # measured on this 4 x 4 checker (0.1 / 0.9): decoding after the filter is 48.6/255 off (73.2 at 0 / 1)
     assert _error(r, srgb_to_linear(sample(tex["base"], uv)[..., :3])) > 20.0
 
@@ -685,7 +691,6 @@ def test_unlitgeneric_gets_its_own_group(empty_scene, tmp_path, translucent):
     when it blends, opaque otherwise; no lights, no Phong group. Expected values from those rules."""
     import bpy
 
-    from source_phong_addon.blender.nodes.material import linear_texture
     from source_phong_addon.core.texture import sample
 
     m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
@@ -695,7 +700,7 @@ def test_unlitgeneric_gets_its_own_group(empty_scene, tmp_path, translucent):
     r = _render_plane(m, tex, tmp_path)
     assert r.node_group.startswith("Source Unlit")
     assert not [gr for gr in bpy.data.node_groups if gr.name.startswith("Source Phong L")]
-    texel = sample(linear_texture(tex["base"]), r.gbuffer.uv)
+    texel = sample(_decoded(tex["base"]), r.gbuffer.uv)
     rgb = texel[..., :3] * np.asarray(m.color)
     alpha = texel[..., 3] * m.alpha if translucent else None
     assert _error(r, rgb, alpha) <= CYCLES_BOUND

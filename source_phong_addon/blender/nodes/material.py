@@ -7,14 +7,10 @@ and (for the render harness) the G-buffer AOVs. The group owns the lighting (gro
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
 from ...core.ambient_cube import AmbientCube
-from ...core.model import srgb_to_linear
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
 from .. import images as images_mod
@@ -65,8 +61,9 @@ def build_material(
     ``ambient``: the 6-colour ambient cube (default black). ``gbuffer`` adds the AOVs the
     render harness reads. ``uber`` uses the full group (for comparison). ``engine="cycles"``
     builds for Cycles on the CPU, whose own Linear filtering is the model's float bilinear
-    (texel centres, REPEAT/EXTEND), so the base/bump/exponent lookups are one image node each
-    instead of the 4-tap bilinear (sampling.py) that EEVEE needs; None (default) or "eevee"
+    (texel centres, REPEAT/EXTEND), so the raw (bump/exponent/mask) lookups are one image node
+    each instead of the 4-tap bilinear (sampling.py) that EEVEE needs (sRGB textures keep the 4
+    taps: Cycles would decode after filtering, spec Q5); None (default) or "eevee"
     builds the exact 4-tap lookups, right in every engine and device.
     """
     import bpy
@@ -266,49 +263,13 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
         put("Selfillum Brightness", hi)
 
 
-LINEAR_SUFFIX = " (linear)"
-
-
-def linear_texture(texture: Texture, decode: bool = True) -> Texture:
-    """``texture`` as the lookups read it: an sRGB texture with each texel decoded to linear
-    (alpha untouched), renamed and tagged raw; any other texture unchanged. ``decode`` False
-    keeps the stored pixels (only the name and image key, to find its image).
-
-    spec Q5: the engine decodes each texel, then filters. A lookup of an sRGB-encoded image
-    cannot do that in Blender: Cycles interpolates a byte sRGB image and then converts the
-    result (kernel/svm/image.h ``svm_image_texture``: ``kernel_image_interp``, then
-    ``color_srgb_to_linear_v4``), and a decode after our own 4-tap filter is just as late. A
-    linear float image filtered in float (Cycles' Linear lookup, or the 4 taps) is the
-    engine's order in both engines, and needs no decode nodes."""
-    if texture.colour_space != "sRGB":
-        return texture
-    linear = dataclasses.replace(texture, path=texture.path + LINEAR_SUFFIX, format="",
-                                 source_file=(texture.source_file or texture.path) + LINEAR_SUFFIX,
-                                 colour_space="raw", stand_in=False)
-    if not decode:
-        return linear
-    px = texture.pixels.astype(np.float64)
-    px[..., :3] = srgb_to_linear(px[..., :3])  # spec §2.14 sRGB -> linear, per texel
-    return dataclasses.replace(linear, pixels=px.astype(np.float32))
-
-
-def linear_image(texture: Texture) -> Any:
-    """The bpy image of :func:`linear_texture` (decoded once, then shared)."""
-    import bpy
-
-    named = linear_texture(texture, decode=False)
-    found = bpy.data.images.get(images_mod.image_name(named))
-    if found is not None and found.get(images_mod.KEY) == images_mod.image_key(named):
-        return found
-    return images_mod.texture_image(linear_texture(texture))
-
-
 def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> tuple[Any, Any]:
     """Exact bilinear (sampling.py) of the texture's image at the mesh UV; ``native``: Cycles' own
     Linear lookup where it is the same filter (CPU float bilinear, one extension for both axes)."""
-    image = linear_image(texture)
+    image = images_mod.texture_image(texture)
     exact = not (native and texture.clamp_s == texture.clamp_t)
-    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact)
+    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact,
+                    srgb=texture.colour_space == "sRGB")  # decoded per texel (spec Q5)
 
 
 def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .graph import Graph, Value
+from .graph import Graph, Value, is_const
 
 TAPS = "Source Phong taps "  # the name prefix of the groups that place the 4 taps
 EXACT = True  # module default: exact 4-tap filtering (False: the engines' own Linear filtering)
@@ -66,18 +66,22 @@ def constant_texel(image: Any) -> tuple[tuple[float, float, float], float] | Non
 
 def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t: bool = False,
              alpha: bool = True, exact: bool | None = None, frames: int = 1,
-             frame: Value = 0.0) -> tuple[Value, Value]:
+             frame: Value = 0.0, srgb: bool = False) -> tuple[Value, Value]:
     """(rgb, alpha) of ``image`` at ``uv``: core.texture.sample (texel centres at (i + 0.5)/size,
     repeat, or clamp per axis), as float math around four Closest lookups.
 
     ``frames`` > 1: ``image`` is a frame atlas (``images.frame_atlas``: ``frames`` equal frames
     stacked, frame 0 at the top) and ``frame`` (an integer 0 .. frames - 1) picks the one to
-    sample; the taps wrap or clamp inside that frame, so nothing bleeds from its neighbours."""
+    sample; the taps wrap or clamp inside that frame, so nothing bleeds from its neighbours.
+
+    ``srgb``: the texels are sRGB-encoded; each tap is decoded to linear before the blend (spec
+    Q5: decode each texel, then filter). An engine's own Linear lookup cannot do that (Cycles
+    interpolates, then decodes: kernel/svm/image.h ``svm_image_texture``), so it is always exact."""
     if frames < 2:
         const = constant_texel(image)
         if const is not None:
-            return const
-    exact = (EXACT if exact is None else exact) or frames > 1
+            return (_srgb_const(const[0]) if srgb else const[0]), const[1]
+    exact = (EXACT if exact is None else exact) or frames > 1 or srgb
     both = clamp_s and clamp_t
     if not exact:
         node = g.node("ShaderNodeTexImage", interpolation="Linear", extension="EXTEND" if both else "REPEAT")
@@ -93,7 +97,7 @@ def bilinear(g: Graph, image: Any, uv: Value, *, clamp_s: bool = False, clamp_t:
         taps.node_tree = _taps_group(w, h, clamp_s, clamp_t)
     g.feed(taps.inputs[0], uv)
     mix = g.node("ShaderNodeGroup")
-    mix.node_tree = _mix_group()
+    mix.node_tree = _mix_group(srgb)
     # wrap/clamp of the integer taps by the sampler (an atlas's taps are inside their frame)
     extension = "EXTEND" if both or frames > 1 else "REPEAT"
     for i in range(4):
@@ -199,26 +203,82 @@ def _frame_taps_group(w: int, h: int, frames: int, clamp_s: bool, clamp_t: bool)
 
 
 MIX_GROUP = "Source Phong bilinear mix"
+SRGB_GROUP = "Source Phong sRGB decode"
+SRGB_THRESHOLD = 0.04045
 
 
-def _mix_group() -> Any:
-    """Shared: 4 taps (colour, alpha) and fx, fy -> the bilinear (1 - fy)((1 - fx) c00 + fx c10) + ..."""
+def _mix_group(srgb: bool = False) -> Any:
+    """Shared: 4 taps (colour, alpha) and fx, fy -> the bilinear (1 - fy)((1 - fx) c00 + fx c10) + ...;
+    ``srgb``: each colour tap decoded first (alpha is linear)."""
     import bpy
 
-    tree = bpy.data.node_groups.get(MIX_GROUP)
+    name = MIX_GROUP + (" sRGB" if srgb else "")
+    tree = bpy.data.node_groups.get(name)
     if tree is not None:
         return tree
     col, flt = "NodeSocketColor", "NodeSocketFloat"
     names = ("00", "10", "01", "11")
-    tree, g = _new_group(MIX_GROUP, [*((f"C{n}", col) for n in names), *((f"A{n}", flt) for n in names),
-                                     ("Fx", flt), ("Fy", flt)], [("Color", col), ("Alpha", flt)])
+    tree, g = _new_group(name, [*((f"C{n}", col) for n in names), *((f"A{n}", flt) for n in names),
+                                ("Fx", flt), ("Fy", flt)], [("Color", col), ("Alpha", flt)])
     inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
-    c = [inp.outputs[i] for i in range(4)]
+    c = [srgb_decode(g, inp.outputs[i]) if srgb else inp.outputs[i] for i in range(4)]
     a = [inp.outputs[4 + i] for i in range(4)]
     fx, fy = inp.outputs[8], inp.outputs[9]
     g.links.new(_mix_vec(g, _mix_vec(g, c[0], c[1], fx), _mix_vec(g, c[2], c[3], fx), fy), out.inputs[0])
     g.links.new(_mix_float(g, _mix_float(g, a[0], a[1], fx), _mix_float(g, a[2], a[3], fx), fy), out.inputs[1])
     return tree
+
+
+def srgb_decode(g: Graph, rgb: Any) -> Any:
+    """spec §2.14 sRGB -> linear of one texel, in 6 vector nodes (a shared group):
+    c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4, the branch chosen per channel by
+    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it).
+    A constant (a 1x1 texture folded at build time) is decoded here, with no node."""
+    if is_const(rgb):
+        return _srgb_const(rgb)
+    node = g.node("ShaderNodeGroup")
+    node.node_tree = _srgb_group()
+    g.links.new(rgb, node.inputs[0])
+    return node.outputs[0]
+
+
+def _srgb_const(rgb: tuple) -> tuple[float, float, float]:
+    from ...core.model import srgb_to_linear
+
+    return tuple(float(v) for v in srgb_to_linear(rgb[:3]))  # type: ignore[return-value]
+
+
+def _srgb_group() -> Any:
+    import bpy
+
+    group = bpy.data.node_groups.get(SRGB_GROUP)
+    if group is not None and group.get("source_phong_version") == 3:
+        return group
+    if group is None:
+        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
+        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
+        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+    group.nodes.clear()
+    group["source_phong_version"] = 3
+    sg = Graph(group)
+    inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
+    c = inp.outputs[0]
+    low = sg.vscale(c, 1.0 / 12.92)  # a Mix node: cheaper than Vector Math in Cycles' SVM
+    shifted = sg.node("ShaderNodeVectorMath", operation="MULTIPLY_ADD")
+    sg.links.new(c, shifted.inputs[0])
+    shifted.inputs[1].default_value = (1.0 / 1.055,) * 3
+    shifted.inputs[2].default_value = (0.055 / 1.055,) * 3
+    gamma = sg.node("ShaderNodeGamma")  # pow per channel for a positive base (both engines)
+    sg.links.new(shifted.outputs[0], gamma.inputs["Color"])
+    gamma.inputs["Gamma"].default_value = 2.4
+    step = sg.node("ShaderNodeVectorMath", operation="CEIL")
+    sg.links.new(sg.vmath("SUBTRACT", c, (SRGB_THRESHOLD,) * 3), step.inputs[0])
+    mix = sg.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=True)
+    sg.links.new(step.outputs[0], mix.inputs[1])
+    sg.links.new(low, mix.inputs[4])
+    sg.links.new(gamma.outputs[0], mix.inputs[5])
+    sg.links.new(mix.outputs[1], out.inputs[0])
+    return group
 
 
 def _ge(g: Graph, a: Value, b: Value) -> Value:

@@ -70,7 +70,8 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
         mat.cycles.emission_sampling = "NONE"
     node = g.node("ShaderNodeGroup")
     node.node_tree = unlit_group(bpy, alpha)
-    node.name = "Source Unlit"
+    node.name = "Source Phong"  # the one name proxies, panels and the importer look the group node up by
+    node.label = "Source Unlit"
     mat["source_phong_group"] = node.node_tree.name
     mat["source_phong_path"] = material.path
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
