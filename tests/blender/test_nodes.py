@@ -513,37 +513,48 @@ def _beauty_alpha(r):
     return r.layers["beauty"][..., 3], interior(r.gbuffer.coverage)
 
 
+# mode -> (fields, coverage rule): the engine's blend state (BaseShader.cpp) on a base whose alpha
+# runs 0.05 .. 1 (a loose image: translucent when a texel's alpha is below 1). A = the pixel's
+# alpha from the shader alpha a (§2.12, base alpha here): blending only with $translucent (or
+# $alpha < 1); the alpha test keeps a >= $alphatestreference (0.7 when it is not > 0).
+OPACITY_CASES = {
+    "opaque": ({}, lambda a: np.ones(a.shape)),
+    "translucent": ({"translucent": True}, lambda a: a),
+    "alphatest": ({"alpha_test": True, "alpha_test_reference": 0.6}, lambda a: (a >= 0.6) * 1.0),
+    "alphatest_default_reference": ({"alpha_test": True, "alpha_test_reference": 0.0}, lambda a: (a >= 0.7) * 1.0),
+    "additive": ({"additive": True}, lambda a: np.ones(a.shape)),
+    "additive_translucent": ({"additive": True, "translucent": True}, lambda a: a),
+}
+
+
 @pytest.mark.render
-@pytest.mark.parametrize("mode", ["opaque", "translucent", "alphatest", "additive"])
+@pytest.mark.parametrize("mode", sorted(OPACITY_CASES))
 def test_opacity_follows_the_engine(empty_scene, tmp_path, mode):
-    """Contract opacity rules: opaque draws alpha 1 whatever the base alpha; $translucent blends with
-    the §2.12 alpha; $alphatest keeps alpha >= $alphatestreference (0.6 here), nothing else;
-    $additive adds colour x alpha and hides nothing (alpha 0 on a transparent film)."""
-    kw = {"translucent": dict(translucent=True), "alphatest": dict(alpha_test=True), "opaque": {},
-          "additive": {}}[mode]
-    m, tex = _opacity_case(**kw)
-    if mode == "alphatest":
-        m = _with(m, alpha_test_reference=0.6)
-    if mode == "additive":
-        m = _with(m, additive=True)
+    """Opaque draws alpha 1 whatever the base alpha; $translucent blends with the §2.12 alpha;
+    $alphatest keeps alpha >= its reference, nothing else; $additive adds colour x A and hides
+    nothing (alpha 0 on a transparent film)."""
+    fields, rule = OPACITY_CASES[mode]
+    m, tex = _opacity_case()
+    m = _with(m, **fields)
     r = _render_plane(m, tex, tmp_path)
     want = _model(m, tex, r)
     a, inside = _beauty_alpha(r)
-    base_alpha = want.alpha  # the §2.12 alpha: base alpha x $alpha here
-    if mode == "opaque":
-        assert np.all(a[inside] == 1.0) and base_alpha[inside].min() < 0.2
-        assert _error(r, want.rgb) <= CYCLES_BOUND
-    elif mode == "translucent":
-        assert np.abs(a - base_alpha)[inside].max() < 1e-5
-        assert _error(r, want.rgb, base_alpha) <= CYCLES_BOUND
-    elif mode == "alphatest":
-        kept = base_alpha >= 0.6
-        clear = np.abs(base_alpha - 0.6) > 1e-3  # away from the threshold, where float32 may flip
-        assert np.all(a[inside & clear] == kept[inside & clear]) and kept[inside].any() and (~kept[inside]).any()
-        assert _error(r, want.rgb, kept) <= CYCLES_BOUND
-    else:
-        assert np.all(a[inside] == 0.0)
-        assert _error(r, want.rgb, base_alpha) <= CYCLES_BOUND
+    shader_alpha = _shader_alpha(m, tex, r)
+    coverage = rule(shader_alpha)
+    assert shader_alpha[inside].min() < 0.2  # the base alpha really varies
+    if mode.startswith("alphatest"):
+        ref = fields["alpha_test_reference"] or 0.7
+        inside &= np.abs(shader_alpha - ref) > 1e-3  # away from the threshold, where float32 may flip
+        assert coverage[inside].any() and not coverage[inside].all()
+    film = np.zeros(a.shape) if mode.startswith("additive") else coverage
+    assert np.abs(a - film)[inside].max() < 1e-5
+    assert _error(r, want.rgb, coverage, where=inside) <= CYCLES_BOUND
+
+
+def _shader_alpha(m, tex, r):
+    """The §2.12 shader alpha (before the blend state): the model's alpha of the same material
+    blended and not alpha-tested (whichever alpha the model reports, that one is the shader's)."""
+    return _model(_with(m, translucent=True, alpha_test=False, additive=False), tex, r).alpha
 
 
 def _with(m, **fields):
@@ -602,24 +613,19 @@ def _eevee_cases() -> dict:
     cases["flat_normal"] = (_lit_material(exponent=Exponent("constant", 4.0), boost=4.0, fresnel_ranges=(1.0,) * 3),
                             {"base": _tex("base", np.full((2, 2, 4), 0.1), "sRGB")})
     cases["srgb_checker"] = (_albedo_only(), {"base": _tex("base", _checker(), "sRGB")})
-    for mode, kw in (("translucent", dict(translucent=True)), ("alphatest", dict(alpha_test=True)),
-                     ("additive", {})):
-        m, tex = _opacity_case(**kw)
-        cases[mode] = (_with(m, additive=True) if mode == "additive" else m, tex)
+    for mode in ("translucent", "alphatest", "additive_translucent"):
+        m, tex = _opacity_case()
+        cases[mode] = (_with(m, **OPACITY_CASES[mode][0]), tex)
     return cases
 
 
-def _expected_alpha(m, want):
-    """The coverage the engine writes (specialise.opacity), and the factor on the straight colour."""
-    from source_phong_addon.blender.nodes.specialise import opacity
-
-    mode = opacity(m)
-    if mode == "opaque":
-        return np.ones(want.alpha.shape), np.ones(want.alpha.shape)
-    if mode == "clip":
-        kept = (want.alpha >= getattr(m, "alpha_test_reference", 0.5)).astype(float)
-        return kept, kept
-    return (np.zeros(want.alpha.shape) if mode == "add" else want.alpha), want.alpha
+def _expected_alpha(name, m, tex, r):
+    """(film alpha, factor on the straight colour) of case ``name`` (OPACITY_CASES), else opaque."""
+    if name not in OPACITY_CASES:
+        one = np.ones(r.gbuffer.coverage.shape)
+        return one, one
+    coverage = OPACITY_CASES[name][1](_shader_alpha(m, tex, r))
+    return (np.zeros(coverage.shape) if name.startswith("additive") else coverage), coverage
 
 
 def _opaque(m):
@@ -629,12 +635,11 @@ def _opaque(m):
 
 
 def _eevee_worker(out: str) -> None:
-    from source_phong_addon.blender.nodes.specialise import opacity
     from source_phong_addon.harness.render import render_material
 
     for name, (m, tex) in _eevee_cases().items():
         render_material(m, tex, scene_name="plane", engine="eevee", resolution=RES, out=Path(out) / f"{name}.exr")
-        if opacity(m) in ("blend", "add"):
+        if name in ("translucent", "additive_translucent"):
             render_material(_opaque(m), tex, scene_name="plane", engine="eevee", resolution=RES,
                             out=Path(out) / f"{name}_frame.exr")
 
@@ -676,10 +681,10 @@ def test_eevee_follows_the_same_rules(empty_scene, eevee_renders, name):
     m, tex = _eevee_cases()[name]
     r = eevee_renders[name]
     want = _model(m, tex, r)
-    coverage, factor = _expected_alpha(m, want)
+    coverage, factor = _expected_alpha(name, m, tex, r)
     inside = interior(r.gbuffer.coverage)
     if name == "alphatest":  # EEVEE writes no G-buffer where the test discards: the kept pixels only
-        inside &= np.abs(want.alpha - getattr(m, "alpha_test_reference", 0.5)) > 1e-3
+        inside &= np.abs(_shader_alpha(m, tex, r) - 0.6) > 1e-3
     assert np.abs(r.layers["beauty"][..., 3] - coverage)[inside].max() <= 2.0**-10  # half float
     assert _error(r, want.rgb, factor, where=inside) <= EEVEE_BOUND
 

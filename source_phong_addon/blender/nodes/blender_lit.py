@@ -167,7 +167,7 @@ def build_blender_lit(
 
     shader = _sum_shaders(g, shaders)
     alpha = _alpha(g, material, c, base_a) if _uses_alpha(material) else 1.0
-    shader = apply_opacity(g, mat, material, shader, alpha, engine)  # the engine's blending and culling
+    shader = apply_opacity(g, mat, material, shader, alpha, engine, tex.get("base"))  # blending, culling
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(shader, out.inputs["Surface"])
     if gbuffer:

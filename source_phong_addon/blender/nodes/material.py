@@ -17,7 +17,7 @@ from .. import images as images_mod
 from .graph import Graph, Value, is_const
 from .group import build_group
 from .sampling import bilinear
-from .specialise import Specialisation, opacity, specialise
+from .specialise import Specialisation, alpha_blends, alpha_test_reference, specialise
 
 # G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
 # written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
@@ -153,7 +153,8 @@ def build_material(
     # EEVEE's beauty is float16 and saturates at 65504; clamp there so both engines agree
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     emit.inputs["Strength"].default_value = 1.0
-    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine)
+    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine,
+                           tex.get("base"))
     tree.links.new(shader, out.inputs["Surface"])
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
@@ -161,38 +162,38 @@ def build_material(
 
 
 def apply_opacity(g: Graph, mat: Any, material: SourceMaterial, shader: Any, alpha: Value,
-                  engine: str | None = None) -> Any:
-    """The surface shader written the engine's way (``specialise.opacity``), and its culling.
+                  engine: str | None = None, base: Texture | None = None) -> Any:
+    """The surface shader written the engine's way, and its culling (the rules of core.model's
+    output alpha): ``alpha`` is the shader's alpha (spec §2.12), ``base`` the base texture.
 
-    * opaque: the shader itself (alpha 1, whatever the base alpha holds);
-    * clip ($alphatest): drawn where alpha >= $alphatestreference (D3D's GREATEREQUAL test),
-      transparent elsewhere; also scaled by alpha when the material blends as well;
-    * blend ($translucent, $alpha < 1): alpha over what is behind;
-    * add ($additive): colour x alpha added to what is behind (SRCALPHA, ONE; alpha is 1 on an
-      opaque base, i.e. ONE, ONE), nothing hidden: Transparent + the scaled shader.
-    EEVEE renders blend and add BLENDED (exact, sorted), the rest DITHERED (exact for alpha 0/1).
-    Back faces are culled unless $nocull: ``use_backface_culling`` for EEVEE; Cycles ignores it,
-    so builds that may render in Cycles (engine None or "cycles") make back faces transparent."""
-    mode = opacity(material)
-    if mode == "add":
-        if not (is_const(alpha) and alpha == 1.0):
-            zero = g.node("ShaderNodeMixShader")  # alpha x shader: a mix with no shader (black, clear)
-            g.feed(zero.inputs[0], alpha)
-            g.links.new(shader, zero.inputs[2])
-            shader = zero.outputs[0]
+    A = ``alpha`` where the framebuffer blends (``specialise.alpha_blends``), else 1; $alphatest
+    makes A 0 where ``alpha`` < the reference (D3D's GEQUAL test). $additive adds colour x A to
+    what is behind (SRCALPHA, ONE) and hides nothing: Transparent + the scaled shader; otherwise
+    the shader is drawn over what is behind with A (opaque when A is 1). EEVEE renders blending
+    BLENDED (exact, sorted), the rest DITHERED (exact for A 0/1). Back faces are culled unless
+    $nocull: ``use_backface_culling`` for EEVEE; Cycles ignores it, so builds that may render in
+    Cycles (engine None or "cycles") make back faces transparent."""
+    blends = alpha_blends(material, base)
+    coverage: Value = alpha if blends else 1.0
+    if material.alpha_test:
+        passed = g.sub(1.0, g.math("LESS_THAN", alpha, alpha_test_reference(material)))  # alpha >= ref
+        coverage = g.mul(passed, coverage)
+    additive = bool(getattr(material, "additive", False))
+    opaque = is_const(coverage) and coverage == 1.0
+    if additive:
+        if not opaque:
+            scaled = g.node("ShaderNodeMixShader")  # A x shader: a mix with no shader (black, clear)
+            g.feed(scaled.inputs[0], coverage)
+            g.links.new(shader, scaled.inputs[2])
+            shader = scaled.outputs[0]
         add = g.node("ShaderNodeAddShader")
         g.links.new(g.node("ShaderNodeBsdfTransparent").outputs[0], add.inputs[0])
         g.links.new(shader, add.inputs[1])
         shader = add.outputs[0]
-    elif mode != "opaque":
-        factor = alpha
-        if material.alpha_test:
-            ref = float(getattr(material, "alpha_test_reference", 0.5))
-            passed = g.sub(1.0, g.math("LESS_THAN", alpha, ref))  # alpha >= ref
-            factor = g.mul(passed, alpha) if mode == "blend" else passed
-        shader = _mix_transparent(g, factor, shader, transparent_at=0.0)
+    elif not opaque:
+        shader = _mix_transparent(g, coverage, shader, transparent_at=0.0)
     if hasattr(mat, "surface_render_method"):
-        method = "BLENDED" if mode in ("blend", "add") else "DITHERED"
+        method = "BLENDED" if (blends or additive) else "DITHERED"
         if mat.surface_render_method != method:
             mat.surface_render_method = method
     nocull = bool(getattr(material, "nocull", False))

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 from typing import Literal
 
 from ...core.params import SourceMaterial
+from ...core.texture import Texture
 
 LightKind = Literal["point", "spot", "sun"]
 MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
@@ -176,19 +177,43 @@ def _selfillum(m: SourceMaterial, has_mask: bool) -> Literal["", "alpha", "mask"
     return "mask" if has_mask else "alpha"
 
 
-Opacity = Literal["opaque", "clip", "blend", "add"]
+VTF_ALPHA_FLAGS = 0x1000 | 0x2000  # ONEBITALPHA | EIGHTBITALPHA (SDK 2013 public/vtf/vtf.h)
+DEFAULT_ALPHA_REF = 0.7  # CShaderShadowDX8::SetDefaultState: AlphaFunc(GEQUAL, 0.7)
 
 
-def opacity(m: SourceMaterial) -> Opacity:
-    """How the engine writes the material: $additive adds (SRCALPHA, ONE), $translucent or $alpha < 1
-    blends, $alphatest clips at $alphatestreference, anything else is opaque (alpha 1)."""
-    if getattr(m, "additive", False):
-        return "add"
-    if m.translucent or m.alpha < 1.0:
-        return "blend"
-    return "clip" if m.alpha_test else "opaque"
+def texture_is_translucent(tex: Texture | None) -> bool:
+    """ITexture::IsTranslucent: the VTF has ONEBITALPHA or EIGHTBITALPHA; an image that is no VTF
+    counts as translucent when a texel's alpha is below 1; a stand-in never (as core.model)."""
+    if tex is None or tex.stand_in:
+        return False
+    if tex.source_file.lower().endswith(".vtf"):
+        return bool(tex.flags & VTF_ALPHA_FLAGS)
+    return bool((tex.pixels[..., 3] < 1.0).any())
+
+
+def alpha_blends(m: SourceMaterial, base: Texture | None) -> bool:
+    """The framebuffer blends with the shader's alpha (BaseShader.cpp SetNormalBlendingShadowState /
+    SetAdditiveBlendingShadowState, the rule core.model follows): only with a base texture, then
+    $alpha < 1 or $vertexalpha, or $translucent on a translucent base without $selfillum or
+    $alphatest. Otherwise the pixel is written opaque (alpha 1) whatever the shader's alpha."""
+    if not m.has("base"):
+        return False
+    if m.alpha < 1.0 or getattr(m, "vertex_alpha", False):
+        return True
+    if m.selfillum is not None or m.alpha_test or not m.translucent:
+        return False
+    return texture_is_translucent(base)
+
+
+def alpha_test_reference(m: SourceMaterial) -> float:
+    """$alphatestreference when > 0 (DrawSkin_DX9_Internal sets AlphaFunc(GEQUAL, ref) only then),
+    else the default shadow state's 0.7."""
+    ref = float(getattr(m, "alpha_test_reference", 0.0))
+    return ref if ref > 0.0 else DEFAULT_ALPHA_REF
 
 
 def uses_alpha(m: SourceMaterial) -> bool:
-    """The output alpha matters (otherwise the material is opaque: alpha 1)."""
-    return opacity(m) != "opaque"
+    """The group outputs the shader's alpha (spec §2.12) because blending or the alpha test may
+    read it; otherwise the material is opaque (alpha 1)."""
+    return bool(m.translucent or m.alpha_test or m.alpha < 1.0 or getattr(m, "vertex_alpha", False)
+                or getattr(m, "additive", False))

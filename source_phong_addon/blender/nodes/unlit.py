@@ -84,7 +84,7 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
         node.inputs["Alpha"].default_value = min(max(float(material.alpha), 0.0), 1.0)
     emit = g.node("ShaderNodeEmission")
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
-    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine)
+    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine, base)
     g.links.new(shader, g.node("ShaderNodeOutputMaterial").inputs["Surface"])
     if gbuffer:
         add_gbuffer_aovs(g, g.node("ShaderNodeNewGeometry").outputs["Normal"], uv)
