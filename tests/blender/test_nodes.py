@@ -732,3 +732,33 @@ def test_the_number_of_lights_is_a_static_combo(empty_scene):
     assert len(names) == 5
     with pytest.raises(ValueError, match="at most 4"):
         specialise(_material(), ("point",) * 5)
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("feature", ["selfillum_mask", "selfillum_alpha", "blend_tint"])
+def test_unlitgeneric_selfillum_and_blend_tint(empty_scene, tmp_path, feature):
+    """UnlitGeneric's albedo (base x M, or the §2.8 $blendtintbybasealpha lerp) lerped toward
+    $selfillumtint x albedo by $selfillummask.rgb or base alpha (§2.9, no lighting), values by hand."""
+    from source_phong_addon.core.texture import sample
+
+    roles = ("base", "selfillummask") if feature == "selfillum_mask" else ("base",)
+    slots = {r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw") for r in roles}
+    extra = {"blend_tint": dict(blend_tint_by_base_alpha=True, blend_tint_color_over_base=0.3)}.get(
+        feature, dict(selfillum=SelfIllum((2.0, 1.0, 0.5))))
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.9, 0.5, 0.25), textures=slots, **extra)
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.0), "sRGB")}
+    if feature == "selfillum_mask":
+        tex["selfillummask"] = _selfillum_textures(_lit_material(roles=roles))["selfillummask"]
+    r = _render_plane(m, tex, tmp_path)
+    uv = r.gbuffer.uv
+    texel = sample(_decoded(tex["base"]), uv)
+    rgb, a, M = texel[..., :3], texel[..., 3:], np.asarray(m.color)
+    if feature == "blend_tint":
+        want = rgb + ((rgb * M + (M - rgb * M) * 0.3) - rgb) * a
+    else:
+        albedo = rgb * M
+        mask = sample(tex["selfillummask"], uv)[..., :3] if feature == "selfillum_mask" else a
+        want = albedo + (np.asarray(m.selfillum.tint) * albedo - albedo) * mask
+    assert _error(r, want) <= CYCLES_BOUND
+    assert _error(r, rgb * M) > 5.0  # the feature shows

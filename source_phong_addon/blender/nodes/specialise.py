@@ -136,7 +136,7 @@ def specialise(
             phongwarp_clamp=clamps.get("phongwarp", (False, False)),
             envmap=images.get("envmap", "") if m.envmap is not None else "",
             selfillum=selfillum,
-            blend_tint=m.blend_tint_by_base_alpha,
+            blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
             half_lambert=bool(m.half_lambert),
             luminance_mask=True,  # ctrl 0 gives the mask unchanged
             bamask_alpha=m.basemap_alpha_phong_mask,
@@ -159,7 +159,7 @@ def specialise(
         phongwarp_clamp=clamps.get("phongwarp", (False, False)) if has("phongwarp") else (False, False),
         envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
         selfillum=selfillum,
-        blend_tint=m.blend_tint_by_base_alpha,
+        blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
         half_lambert=bool(m.half_lambert),
         luminance_mask=m.luminance_phong_mask != 0.0,
         bamask_alpha=m.basemap_alpha_phong_mask,

@@ -2,9 +2,10 @@
 
 UnlitGeneric runs the same VertexLitGeneric helper with lighting off: the output is the base
 texture (decoded per texel, spec §2.14 / Q5) times M = the gamma table of $color · $color2
-(spec §2.8), alpha base.a · $alpha, written with the same opacity rules as the lit shader
-(material.apply_opacity). No ambient cube, lights, specular or self-illumination. $detail and
-$envmap of UnlitGeneric are not built here (the material warns through ``unsupported``).
+(spec §2.8; the $blendtintbybasealpha lerp), lerped toward $selfillumtint x albedo by the
+self-illumination mask, alpha base.a · $alpha, written with the same opacity rules as the lit
+shader (material.apply_opacity); as core/unlit.py. No ambient cube, lights or specular. $detail
+and $envmap of UnlitGeneric are not built here yet.
 """
 
 from __future__ import annotations
@@ -17,41 +18,72 @@ from ...core.texture import Texture
 from .graph import Graph, Value
 
 UNLIT_GROUP = "Source Unlit"
-_VERSION = 1
+_VERSION = 2
 
 
 def is_unlit(material: SourceMaterial) -> bool:
     return material.shader.lower() == "unlitgeneric"
 
 
-def unlit_group(bpy: Any, alpha: bool) -> Any:
-    """Shared: Base Color, Base Alpha, Color, Alpha -> Color = base x M, Alpha = base.a x M.a (or 1,
-    opaque: the group of an opaque material has no alpha inputs)."""
-    name = f"{UNLIT_GROUP}{' a' if alpha else ''}"
+def _features(m: SourceMaterial, has_mask: bool) -> tuple[bool, bool, str]:
+    """(alpha, blend tint, self-illumination "" / "alpha" / "mask"): what the group is built with."""
+    from .specialise import uses_alpha
+
+    selfillum = "" if m.selfillum is None else ("mask" if has_mask else "alpha")
+    blend_tint = bool(m.blend_tint_by_base_alpha) and m.selfillum is None  # $selfillum wins
+    return uses_alpha(m), blend_tint, selfillum
+
+
+def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str = "") -> Any:
+    """Shared per feature set: albedo = base x M (or the $blendtintbybasealpha lerp, spec §2.8),
+    lerped toward $selfillumtint x albedo by the mask ($selfillummask rgb or base alpha), no
+    lighting; alpha = M.a x base.a (M.a alone with self-illumination or blend tint)."""
+    name = UNLIT_GROUP + "".join(f" {t}" for f, t in ((alpha, "a"), (blend_tint, "bt"), (selfillum, "si"),
+                                                       (selfillum == "mask", "m")) if f)
     tree = bpy.data.node_groups.get(name)
     if tree is not None and tree.get("source_phong_version") == _VERSION:
         return tree
     if tree is None:
         tree = bpy.data.node_groups.new(name, "ShaderNodeTree")
-        tree.interface.new_socket("Base Color", in_out="INPUT", socket_type="NodeSocketColor")
-        if alpha:
-            tree.interface.new_socket("Base Alpha", in_out="INPUT", socket_type="NodeSocketFloat")
-        tree.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
-        if alpha:
-            tree.interface.new_socket("Alpha", in_out="INPUT", socket_type="NodeSocketFloat")
+        inputs = [("Base Color", "NodeSocketColor"), ("Base Alpha", "NodeSocketFloat"),
+                  ("Color", "NodeSocketColor"), ("Alpha", "NodeSocketFloat")]
+        if blend_tint:
+            inputs.append(("Blend Tint Over Base", "NodeSocketFloat"))
+        if selfillum:
+            inputs.append(("Selfillum Tint", "NodeSocketColor"))
+        if selfillum == "mask":
+            inputs.append(("Selfillum Mask", "NodeSocketColor"))
+        for n, t in inputs:
+            item = tree.interface.new_socket(n, in_out="INPUT", socket_type=t)
+            item.default_value = (1.0, 1.0, 1.0, 1.0) if t == "NodeSocketColor" else 1.0
+        if blend_tint:
+            tree.interface.items_tree["Blend Tint Over Base"].default_value = 0.0
         tree.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
         tree.interface.new_socket("Alpha", in_out="OUTPUT", socket_type="NodeSocketFloat")
-        for item in tree.interface.items_tree:
-            if item.in_out == "INPUT" and item.socket_type == "NodeSocketColor":
-                item.default_value = (1.0, 1.0, 1.0, 1.0)
-            elif item.in_out == "INPUT":
-                item.default_value = 1.0
     tree.nodes.clear()
     tree["source_phong_version"] = _VERSION
     g = Graph(tree)
     inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
-    g.feed(out.inputs["Color"], g.vmul(inp.outputs["Base Color"], inp.outputs["Color"]))
-    a: Value = g.mul(inp.outputs["Base Alpha"], inp.outputs["Alpha"]) if alpha else 1.0
+    base, base_a, M = inp.outputs["Base Color"], inp.outputs["Base Alpha"], inp.outputs["Color"]
+    if blend_tint:
+        albedo = g.vlerp(base, g.vlerp(g.vmul(base, M), M, inp.outputs["Blend Tint Over Base"]), base_a)
+    else:
+        albedo = g.vmul(base, M)
+    color = albedo
+    if selfillum:
+        lit = g.vmul(inp.outputs["Selfillum Tint"], albedo)
+        if selfillum == "mask":  # per RGB channel
+            n = g.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)
+            g.feed(n.inputs[1], inp.outputs["Selfillum Mask"])
+            g.feed(n.inputs[4], albedo)
+            g.feed(n.inputs[5], lit)
+            color = n.outputs[1]
+        else:
+            color = g.vlerp(albedo, lit, base_a)
+    g.feed(out.inputs["Color"], color)
+    a: Value = 1.0
+    if alpha:
+        a = inp.outputs["Alpha"] if (selfillum or blend_tint) else g.mul(base_a, inp.outputs["Alpha"])
     g.feed(out.inputs["Alpha"], a)
     return tree
 
@@ -62,14 +94,13 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     import bpy
 
     from .material import HALF_MAX, _image_lookup, _material_name, add_gbuffer_aovs, apply_opacity, new_material
-    from .specialise import uses_alpha
-
-    alpha = uses_alpha(material)
+    mask_tex = textures.get("selfillummask") if material.has("selfillummask") else None
+    alpha, blend_tint, selfillum = _features(material, mask_tex is not None)
     mat, g = new_material(name or _material_name(material))
     if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
         mat.cycles.emission_sampling = "NONE"
     node = g.node("ShaderNodeGroup")
-    node.node_tree = unlit_group(bpy, alpha)
+    node.node_tree = unlit_group(bpy, alpha, blend_tint, selfillum)
     node.name = "Source Phong"  # the one name proxies, panels and the importer look the group node up by
     node.label = "Source Unlit"
     mat["source_phong_group"] = node.node_tree.name
@@ -78,10 +109,15 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     base = textures.get("base") if material.has("base") else None
     rgb, a = _image_lookup(g, base, uv, engine == "cycles") if base is not None else ((1.0, 1.0, 1.0), 1.0)
     g.feed(node.inputs["Base Color"], rgb)
+    g.feed(node.inputs["Base Alpha"], a)
     node.inputs["Color"].default_value = (*material.color, 1.0)
-    if alpha:
-        g.feed(node.inputs["Base Alpha"], a)
-        node.inputs["Alpha"].default_value = min(max(float(material.alpha), 0.0), 1.0)
+    node.inputs["Alpha"].default_value = min(max(float(material.alpha), 0.0), 1.0)
+    if blend_tint:
+        node.inputs["Blend Tint Over Base"].default_value = float(material.blend_tint_color_over_base)
+    if selfillum:
+        node.inputs["Selfillum Tint"].default_value = (*material.selfillum.tint, 1.0)
+    if selfillum == "mask":
+        g.feed(node.inputs["Selfillum Mask"], _image_lookup(g, mask_tex, uv, engine == "cycles")[0])  # raw rgb
     emit = g.node("ShaderNodeEmission")
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine, base)
