@@ -762,3 +762,24 @@ def test_unlitgeneric_selfillum_and_blend_tint(empty_scene, tmp_path, feature):
         want = albedo + (np.asarray(m.selfillum.tint) * albedo - albedo) * mask
     assert _error(r, want) <= CYCLES_BOUND
     assert _error(r, rgb * M) > 5.0  # the feature shows
+
+
+@pytest.mark.render
+def test_blender_lit_selfillum_mask_is_per_channel(empty_scene, render_cycles):
+    """Blender-lit's self-illumination emission is $selfillumtint x albedo x $selfillummask.rgb,
+    per channel (spec §2.9): constant 1x1 textures make it one colour, by hand."""
+    from source_phong_addon.blender.nodes.blender_lit import build_blender_lit
+    from source_phong_addon.core.model import srgb_to_linear
+    from source_phong_addon.harness.scenes import build_scene
+
+    canon = build_scene("plane", empty_scene)
+    m = _lit_material(roles=("base", "selfillummask"), selfillum=SelfIllum((1.0, 0.8, 0.5)))
+    tex = {"base": _tex("base", np.full((1, 1, 4), 0.8), "sRGB"),
+           "selfillummask": _tex("selfillummask", [[[0.2, 0.6, 1.0, 1.0]]])}
+    mat = build_blender_lit(m, tex, parts=("selfillum",))
+    canon.obj.data.materials.append(mat)
+    px = render_cycles(empty_scene)
+    covered = px[..., 3] == 1.0
+    want = np.asarray(m.selfillum.tint) * srgb_to_linear(np.full(3, 0.8)) * np.array([0.2, 0.6, 1.0])
+    assert covered.sum() > RES * RES // 8
+    assert np.abs(px[covered][:, :3] - want).max() < 1e-6

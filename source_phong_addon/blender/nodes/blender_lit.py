@@ -35,7 +35,7 @@ from ...core import lobe_fit
 from ...core.model import constant_exponent, shader_constants
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
-from .graph import Graph, Value
+from .graph import Graph, Value, is_const
 from .material import new_material
 
 LOBES = ("bsdf", "osl")
@@ -154,7 +154,13 @@ def build_blender_lit(
         shaders.append(emit.outputs[0])
     if "diffuse" in parts:
         diffuse = g.node("ShaderNodeBsdfDiffuse")
-        g.feed(diffuse.inputs["Color"], albedo if si_mask == 0.0 else g.vmul(albedo, g.sub(1.0, si_mask)))
+        if is_const(si_mask) and si_mask == 0.0:
+            lit_share: Value = 1.0
+        elif g.is_scalar(si_mask):
+            lit_share = g.sub(1.0, si_mask)
+        else:
+            lit_share = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), si_mask)
+        g.feed(diffuse.inputs["Color"], g.vmul(albedo, lit_share))
         g.links.new(normal, diffuse.inputs["Normal"])
         shaders.append(diffuse.outputs[0])
     if "specular" in parts and c.skin:
@@ -356,7 +362,7 @@ def _selfillum_mask(g: Graph, m: SourceMaterial, tex: Mapping[str, Texture], uv:
 
     if "selfillummask" in tex and m.has("selfillummask"):
         rgb, _ = _image_lookup(g, tex["selfillummask"], uv)
-        return g.separate(rgb)[0]
+        return rgb  # read per RGB channel (spec §2.9)
     return base_a
 
 
