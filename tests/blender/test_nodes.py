@@ -634,9 +634,37 @@ def _opaque(m):
     return _with(m, translucent=False, alpha_test=False, additive=False)
 
 
+def _render_turned_plane(m, engine: str, path: Path) -> np.ndarray:
+    """The canonical plane turned over (only its back faces the camera), rendered; RGBA saved."""
+    import math
+
+    import bpy
+
+    from source_phong_addon.blender.nodes import build_material
+    from source_phong_addon.harness.render import configure
+    from source_phong_addon.harness.scenes import build_scene
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    canon = build_scene("plane", scene)
+    mat = build_material(m, {}, lights=canon.lights, ambient=canon.ambient, engine=engine)
+    canon.obj.data.materials.append(mat)
+    canon.obj.rotation_euler = (math.pi, 0.0, 0.0)
+    configure(scene, engine, 1, RES)
+    from source_phong_addon.core.scene import read_exr
+
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    return read_exr(path)["ViewLayer.Combined.A"]
+
+
 def _eevee_worker(out: str) -> None:
     from source_phong_addon.harness.render import render_material
 
+    for nocull in (False, True):
+        alpha = _render_turned_plane(_with(_lit_material(roles=()), nocull=nocull), "eevee",
+                                     Path(out) / f"backface_{nocull}.exr")
+        np.save(Path(out) / f"backface_{nocull}.npy", alpha)
     for name, (m, tex) in _eevee_cases().items():
         render_material(m, tex, scene_name="plane", engine="eevee", resolution=RES, out=Path(out) / f"{name}.exr")
         if name in ("translucent", "additive_translucent"):
@@ -659,7 +687,7 @@ def eevee_renders(tmp_path_factory):
     proc = subprocess.run([sys.executable, "-c", script], cwd=repo, capture_output=True, text=True,
                           env=dict(os.environ, PYTHONPATH=str(repo)), timeout=EEVEE_TIMEOUT)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    results = {}
+    results = {f"backface_{nocull}": np.load(out / f"backface_{nocull}.npy") for nocull in (False, True)}
     for name in _eevee_cases():
         scene = read_scene(out / f"{name}.json")
         gb, beauty = read_gbuffer(out / f"{name}.exr", scene.gbuffer)
@@ -783,3 +811,13 @@ def test_blender_lit_selfillum_mask_is_per_channel(empty_scene, render_cycles):
     want = np.asarray(m.selfillum.tint) * srgb_to_linear(np.full(3, 0.8)) * np.array([0.2, 0.6, 1.0])
     assert covered.sum() > RES * RES // 8
     assert np.abs(px[covered][:, :3] - want).max() < 1e-6
+
+
+@pytest.mark.render
+@pytest.mark.slow
+@pytest.mark.parametrize("nocull", [False, True])
+def test_eevee_culls_back_faces_unless_nocull(eevee_renders, nocull):
+    """EEVEE honours use_backface_culling: the turned-over plane is absent without $nocull."""
+    alpha = eevee_renders[f"backface_{nocull}"]
+    assert alpha.max() == (1.0 if nocull else 0.0)
+    assert (alpha == 1.0).sum() > (RES * RES // 8 if nocull else -1)
