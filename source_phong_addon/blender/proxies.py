@@ -199,7 +199,7 @@ def _animate(g: Graph, nodes: list[Any], tex: Texture, sel: Any) -> None:
         uv = vector.links[0].from_socket if vector.is_linked else tuple(vector.default_value)
         alpha = outputs.outputs[1].is_linked
         rgb, a = bilinear(g, atlas, uv, clamp_s=tex.clamp_s, clamp_t=tex.clamp_t, alpha=alpha,
-                          frames=tex.frames, frame=sel)
+                          frames=tex.frames, frame=sel, srgb=tex.colour_space == "sRGB")  # per texel
         for out, new in zip(outputs.outputs[:2], (rgb, a), strict=True):
             for link in list(out.links):
                 g.feed(link.to_socket, new)

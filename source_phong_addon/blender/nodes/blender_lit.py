@@ -35,7 +35,7 @@ from ...core import lobe_fit
 from ...core.model import constant_exponent, shader_constants
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
-from .graph import Graph, Value
+from .graph import Graph, Value, is_const
 from .material import new_material
 
 LOBES = ("bsdf", "osl")
@@ -104,7 +104,11 @@ def build_blender_lit(
     adds the render harness's AOVs.
     """
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, srgb_decode
+    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, apply_opacity
+    from .unlit import build_unlit_material, is_unlit
+
+    if is_unlit(material):  # no lighting to take part in: the same unlit material in both modes
+        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
 
     if lobe not in LOBES:
         raise ValueError(f"lobe {lobe!r}: expected one of {LOBES}")
@@ -130,9 +134,7 @@ def build_blender_lit(
     need_bump = "bump" in tex and not (c.fast or c.bamask)
     sampled = {r: _image_lookup(g, tex[r], uv) for r, want in
                (("base", "base" in tex), ("bump", need_bump), ("exponent", need_exp)) if want}
-    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
-    if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb)
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
     e_rgb, _ = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
     normal = _shading_normal(g, material, bump_rgb)
@@ -152,7 +154,13 @@ def build_blender_lit(
         shaders.append(emit.outputs[0])
     if "diffuse" in parts:
         diffuse = g.node("ShaderNodeBsdfDiffuse")
-        g.feed(diffuse.inputs["Color"], albedo if si_mask == 0.0 else g.vmul(albedo, g.sub(1.0, si_mask)))
+        if is_const(si_mask) and si_mask == 0.0:
+            lit_share: Value = 1.0
+        elif g.is_scalar(si_mask):
+            lit_share = g.sub(1.0, si_mask)
+        else:
+            lit_share = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), si_mask)
+        g.feed(diffuse.inputs["Color"], g.vmul(albedo, lit_share))
         g.links.new(normal, diffuse.inputs["Normal"])
         shaders.append(diffuse.outputs[0])
     if "specular" in parts and c.skin:
@@ -164,18 +172,8 @@ def build_blender_lit(
             shaders.append(glossy_lobe(g, normal, ndv, weight, k, table, distribution))
 
     shader = _sum_shaders(g, shaders)
-    if _uses_alpha(material):
-        alpha = _alpha(g, material, c, base_a)
-        if material.alpha_test:
-            alpha = g.math("GREATER_THAN", alpha, 0.5)
-        transparent = g.node("ShaderNodeBsdfTransparent")
-        mix = g.node("ShaderNodeMixShader")
-        g.feed(mix.inputs[0], alpha)
-        g.links.new(transparent.outputs[0], mix.inputs[1])
-        g.links.new(shader, mix.inputs[2])
-        shader = mix.outputs[0]
-        if hasattr(mat, "surface_render_method"):
-            mat.surface_render_method = "BLENDED"
+    alpha = _alpha(g, material, c, base_a) if _uses_alpha(material) else 1.0
+    shader = apply_opacity(g, mat, material, shader, alpha, engine, tex.get("base"))  # blending, culling
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(shader, out.inputs["Surface"])
     if gbuffer:
@@ -375,7 +373,7 @@ def _selfillum_mask(g: Graph, m: SourceMaterial, tex: Mapping[str, Texture], uv:
 
     if "selfillummask" in tex and m.has("selfillummask"):
         rgb, _ = _image_lookup(g, tex["selfillummask"], uv)
-        return g.separate(rgb)[0]
+        return rgb  # read per RGB channel (spec §2.9)
     return base_a
 
 

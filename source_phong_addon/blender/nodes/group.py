@@ -28,6 +28,8 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
         s += [("Base Color", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Base Alpha", _FLOAT, 1.0)]
     if spec.mask == "input":
         s.append(("Phong Mask", _FLOAT, 1.0))
+    if spec.luminance_mask:
+        s.append(("Luminance Phong Mask", _FLOAT, 0.0))  # $basemapluminancephongmask (spec §6)
     if spec.exponent_map:
         s += [("Exponent Map", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Exponent Map Alpha", _FLOAT, 1.0)]
     s.append(("Color", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # M.rgb, linear (spec §2.8)
@@ -54,7 +56,14 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
         s += [("Envmap Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Envmap Fresnel", _FLOAT, 0.0)]
         s += [("Envmap Mask", _FLOAT, 1.0), ("Envmap Scale", _FLOAT, 1.0)]
     if spec.selfillum:
-        s += [("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)), ("Selfillum Mask", _FLOAT, 0.0)]
+        s.append(("Selfillum Tint", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # $selfillumtint, raw (spec §2.14)
+        if spec.selfillum == "mask":
+            s.append(("Selfillum Mask", _COLOR, (1.0, 1.0, 1.0, 1.0)))  # $selfillummask texel, raw rgb
+        elif spec.selfillum == "fresnel":
+            # spec §2.9 C++ constants of $selfillumfresnelminmaxexp (min, max, exp):
+            # bias = min / max (0 if max = 0), scale = 1 - bias, brightness = max
+            s.append(("Selfillum Fresnel", _VECTOR, (0.0, 1.0, 1.0)))  # (bias, scale, exponent)
+            s.append(("Selfillum Brightness", _FLOAT, 1.0))
     for face in AMBIENT_FACES:
         s.append((f"Ambient {face}", _COLOR, (0.0, 0.0, 0.0, 1.0)))
     for i, kind in enumerate(spec.lights):
@@ -70,11 +79,11 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
     return s
 
 
-def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, bool]] | None = None) -> Any:
+def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, bool, bool]] | None = None) -> Any:
     """The node group for ``spec``: reused when it exists (same specialisation, same datablock).
 
-    ``images``: role -> (bpy image, clamp) for the textures sampled inside the group (warps,
-    envmap); their names are part of ``spec``.
+    ``images``: role -> (bpy image, clamp s, clamp t) for the textures sampled inside the group
+    (warps, envmap); their names and the warps' clamp flags are part of ``spec``.
     """
     existing = bpy.data.node_groups.get(spec.name)
     if existing is not None and existing.get("source_phong_spec") == repr(spec):
@@ -88,6 +97,14 @@ def build_group(spec: Specialisation, bpy: Any, images: dict[str, tuple[Any, boo
     tree.interface.new_socket("Alpha", in_out="OUTPUT", socket_type=_FLOAT)
     _ShaderBody(tree, spec, images or {}, bpy).build()
     return tree
+
+
+LUMINANCE = (0.3, 0.59, 0.11)  # spec §6 $basemapluminancephongmask weights
+
+
+def luminance(g: Graph, rgb: Value) -> Value:
+    """dot(rgb, (0.3, 0.59, 0.11)) of the linear base colour (spec §6)."""
+    return g.dot(rgb, LUMINANCE)
 
 
 AMBIENT_GROUP = "Source Phong ambient cube"
@@ -149,10 +166,11 @@ class _ShaderBody:
         return node.outputs[0]
 
     def texture(self, role: str, vector: Value) -> Any:
-        """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py);
-        ``images[role]`` = (image, clamp)."""
-        image, clamp = self.images[role]
-        return bilinear(self.g, image, vector, clamp_s=clamp, clamp_t=clamp, alpha=False)[0]
+        """Sample the group's own (warp) image, exactly as core.texture.sample (sampling.py): wrap
+        or clamp per axis as the VTF's flags say (spec §4 item 6), which the specialisation records."""
+        image = self.images[role][0]
+        clamp_s, clamp_t = getattr(self.spec, f"{role}_clamp")
+        return bilinear(self.g, image, vector, clamp_s=clamp_s, clamp_t=clamp_t, alpha=False)[0]
 
     def build(self) -> None:
         g, spec = self.g, self.spec
@@ -165,6 +183,8 @@ class _ShaderBody:
         mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
         e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
         e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
+        if spec.luminance_mask:
+            mask = g.lerp(mask, luminance(g, base), self.input("Luminance Phong Mask"))
 
         # spec §2.3 Fresnel ranges
         NdV = g.dot(N, V)
@@ -207,12 +227,15 @@ class _ShaderBody:
         for i, kind in enumerate(spec.lights):
             Cl, L = self.light(i, kind, P)
             NL_raw = g.dot(N, L)
-            h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.7 half-Lambert, saturated
+            if spec.half_lambert:
+                h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.4 half-Lambert, saturated
+            else:
+                h = g.saturate(NL_raw)  # Lambert: the plain path without $halflambert (spec §0, §6)
             if spec.lightwarp:
                 warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
                 w = g.vscale(warp, 2.0)
             else:
-                w = g.mul(h, h)
+                w = g.mul(h, h) if spec.half_lambert else h
             D = g.vadd(D, g.vmul(Cl, w))
             LR = g.saturate(g.dot(R, L))
             NL = g.saturate(NL_raw)
@@ -253,9 +276,7 @@ class _ShaderBody:
             albedo = g.vmul(base, M)
         Dc = g.vmul(albedo, D)
         if spec.selfillum:
-            lit = g.vmul(self.input("Selfillum Tint"), albedo)
-            Dc = g.vlerp(Dc, lit, self.input("Selfillum Mask"))
-            Dc = g.vmath("MAXIMUM", Dc, (0.0, 0.0, 0.0))
+            Dc = self.selfillum(Dc, albedo, base_a, V)
 
         # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
         if spec.rim:
@@ -276,6 +297,28 @@ class _ShaderBody:
             alpha = 1.0
         g.feed(self.out.inputs["Color"], color)
         g.feed(self.out.inputs["Alpha"], alpha)
+
+    def selfillum(self, Dc: Value, albedo: Value, base_a: Value, V: Value) -> Value:
+        """spec §2.9: Dc lerped toward $selfillumtint x albedo, then max(0, Dc)."""
+        g = self.g
+        lit = g.vmul(self.input("Selfillum Tint"), albedo)
+        if self.spec.selfillum == "fresnel":
+            # s = pow(saturate(Nv . V), exp) * scale + bias with Nv the (normalised) vertex normal
+            bias, scale, exponent = g.separate(self.input("Selfillum Fresnel"))
+            Nv = self.geometry().outputs["Normal"]
+            s = g.madd(g.math("POWER", g.saturate(g.dot(Nv, V)), exponent), scale, bias)
+            lit = g.vscale(lit, self.input("Selfillum Brightness"))
+            Dc = g.vlerp(Dc, lit, g.mul(base_a, g.saturate(s)))
+        elif self.spec.selfillum == "mask":
+            # the mask texture is read per RGB channel: a per-channel lerp (one Mix node)
+            n = g.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)
+            g.feed(n.inputs[1], self.input("Selfillum Mask"))
+            g.feed(n.inputs[4], Dc)
+            g.feed(n.inputs[5], lit)
+            Dc = n.outputs[1]
+        else:
+            Dc = g.vlerp(Dc, lit, base_a)  # m = base.aaa
+        return g.vmath("MAXIMUM", Dc, (0.0, 0.0, 0.0))
 
     def light(self, i: int, kind: str, P: Any) -> tuple[Value, Value]:
         """(C_i · att_i, L_i) for one light slot (spec §3)."""

@@ -17,7 +17,7 @@ from .. import images as images_mod
 from .graph import Graph, Value, is_const
 from .group import build_group
 from .sampling import bilinear
-from .specialise import Specialisation, specialise
+from .specialise import Specialisation, alpha_blends, alpha_test_reference, specialise
 
 # G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
 # written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
@@ -27,6 +27,7 @@ HI_STEP = 1.0 / 256.0
 ZERO_TEXEL = 0.5e-12
 HALF_MAX = 65504.0  # the largest float16: EEVEE's render buffers
 FLAT_TEXEL = (0.5, 0.5, 1.0)  # the tangent-space vector (0, 0, 1): the interpolated vertex normal
+FLAT_BUMP_TEXEL = (127.0 / 255.0, 127.0 / 255.0, 1.0)  # TEXTURE_NORMALMAP_FLAT (spec §1.1), alpha 1
 
 
 def exponent_constant(m: SourceMaterial) -> float:
@@ -60,25 +61,30 @@ def build_material(
     ``ambient``: the 6-colour ambient cube (default black). ``gbuffer`` adds the AOVs the
     render harness reads. ``uber`` uses the full group (for comparison). ``engine="cycles"``
     builds for Cycles on the CPU, whose own Linear filtering is the model's float bilinear
-    (texel centres, REPEAT/EXTEND), so the base/bump/exponent lookups are one image node each
-    instead of the 4-tap bilinear (sampling.py) that EEVEE needs; None (default) or "eevee"
+    (texel centres, REPEAT/EXTEND), so the raw (bump/exponent/mask) lookups are one image node
+    each instead of the 4-tap bilinear (sampling.py) that EEVEE needs (sRGB textures keep the 4
+    taps: Cycles would decode after filtering, spec Q5); None (default) or "eevee"
     builds the exact 4-tap lookups, right in every engine and device.
     """
     import bpy
 
+    from .unlit import build_unlit_material, is_unlit
+
+    if is_unlit(material):  # its own terms (unlit.py), never the lit Phong group
+        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
     kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
     tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
-    group_images: dict[str, tuple[Any, bool]] = {}
+    group_images: dict[str, tuple[Any, bool, bool]] = {}
     for role in ("lightwarp", "phongwarp"):
         if role in tex and material.has(role):
             t = tex[role]
-            group_images[role] = (images_mod.texture_image(t), t.clamp_s or role == "lightwarp")
+            group_images[role] = (images_mod.texture_image(t), bool(t.clamp_s), bool(t.clamp_t))
     env_tex = tex.get("envmap")
     if material.envmap is not None and env_tex is not None and env_tex.is_cubemap and not env_tex.stand_in:
-        group_images["envmap"] = (images_mod.cube_atlas(env_tex), True)  # faces clamp (sampling.cube)
+        group_images["envmap"] = (images_mod.cube_atlas(env_tex), True, True)  # faces clamp (sampling.cube)
     spec = specialise(
-        material, kinds, images={r: im.name for r, (im, _) in group_images.items()}, uber=uber,
-        roles=frozenset(tex),
+        material, kinds, images={r: im[0].name for r, im in group_images.items()}, uber=uber,
+        roles=frozenset(tex), clamps={r: (im[1], im[2]) for r, im in group_images.items()},
     )
     group = build_group(spec, bpy, group_images)
 
@@ -94,13 +100,12 @@ def build_material(
 
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
     needed = {"base": True, "bump": not (material.fastpath or material.basemap_alpha_phong_mask)
-              or material.mask_source == "bump_alpha", "exponent": spec.exponent_map}
+              or material.mask_source == "bump_alpha", "exponent": spec.exponent_map,
+              "selfillummask": spec.selfillum == "mask"}
     native = engine == "cycles"
-    sampled = {role: _image_lookup(g, tex[role], uv, native) for role in ("base", "bump", "exponent")
+    sampled = {role: _image_lookup(g, tex[role], uv, native) for role in needed
                if role in tex and needed[role]}
-    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))
-    if "base" in sampled and tex["base"].colour_space == "sRGB":
-        base_rgb = srgb_decode(g, base_rgb)
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
 
     normal = _shading_normal(g, material, bump_rgb)
@@ -116,12 +121,19 @@ def build_material(
         e_rgb, e_a = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
         g.feed(inputs["Exponent Map"], e_rgb)
         g.feed(inputs["Exponent Map Alpha"], e_a)
+    if spec.selfillum == "mask":
+        g.feed(inputs["Selfillum Mask"], sampled["selfillummask"][0])  # raw rgb, per channel (spec §2.9)
     set_parameters(node, material, spec)
     if spec.envmap:
         si_fresnel = material.selfillum is not None and material.selfillum.fresnel
         inv = 1.0 if material.invert_phong_mask else 0.0
         nmae = 1.0 if material.envmap.normalmap_alpha_mask else 0.0
-        em = g.lerp(base_a, inv if si_fresnel else mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
+        env_mask = mask
+        if spec.luminance_mask and nmae and not si_fresnel:  # spec §6: the mask the envmap reads too
+            from .group import luminance
+
+            env_mask = g.lerp(mask, luminance(g, base_rgb), float(material.luminance_phong_mask))
+        em = g.lerp(base_a, inv if si_fresnel else env_mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
         if material.invert_phong_mask:
             em = g.sub(1.0, em)
         g.feed(inputs["Envmap Mask"], em)
@@ -141,23 +153,66 @@ def build_material(
     # EEVEE's beauty is float16 and saturates at 65504; clamp there so both engines agree
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     emit.inputs["Strength"].default_value = 1.0
-    shader = emit.outputs[0]
-    if spec.alpha:
-        transparent = g.node("ShaderNodeBsdfTransparent")
-        mix = g.node("ShaderNodeMixShader")
-        alpha = node.outputs["Alpha"]
-        if material.alpha_test:
-            alpha = g.math("GREATER_THAN", alpha, 0.5)  # $alphatestreference default (spec §1.1)
-        tree.links.new(alpha, mix.inputs[0])
-        tree.links.new(transparent.outputs[0], mix.inputs[1])
-        tree.links.new(shader, mix.inputs[2])
-        shader = mix.outputs[0]
-        if hasattr(mat, "surface_render_method"):
-            mat.surface_render_method = "BLENDED"  # EEVEE: exact blending, not dithered
+    shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine,
+                           tex.get("base"))
     tree.links.new(shader, out.inputs["Surface"])
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
     return mat
+
+
+def apply_opacity(g: Graph, mat: Any, material: SourceMaterial, shader: Any, alpha: Value,
+                  engine: str | None = None, base: Texture | None = None) -> Any:
+    """The surface shader written the engine's way, and its culling (the rules of core.model's
+    output alpha): ``alpha`` is the shader's alpha (spec §2.12), ``base`` the base texture.
+
+    A = ``alpha`` where the framebuffer blends (``specialise.alpha_blends``), else 1; $alphatest
+    makes A 0 where ``alpha`` < the reference (D3D's GEQUAL test). $additive adds colour x A to
+    what is behind (SRCALPHA, ONE) and hides nothing: Transparent + the scaled shader; otherwise
+    the shader is drawn over what is behind with A (opaque when A is 1). EEVEE renders blending
+    BLENDED (exact, sorted), the rest DITHERED (exact for A 0/1). Back faces are culled unless
+    $nocull: ``use_backface_culling`` for EEVEE; Cycles ignores it, so builds that may render in
+    Cycles (engine None or "cycles") make back faces transparent."""
+    blends = alpha_blends(material, base)
+    coverage: Value = alpha if blends else 1.0
+    if material.alpha_test:
+        passed = g.sub(1.0, g.math("LESS_THAN", alpha, alpha_test_reference(material)))  # alpha >= ref
+        coverage = g.mul(passed, coverage)
+    additive = bool(getattr(material, "additive", False))
+    opaque = is_const(coverage) and coverage == 1.0
+    if additive:
+        if not opaque:
+            scaled = g.node("ShaderNodeMixShader")  # A x shader: a mix with no shader (black, clear)
+            g.feed(scaled.inputs[0], coverage)
+            g.links.new(shader, scaled.inputs[2])
+            shader = scaled.outputs[0]
+        add = g.node("ShaderNodeAddShader")
+        g.links.new(g.node("ShaderNodeBsdfTransparent").outputs[0], add.inputs[0])
+        g.links.new(shader, add.inputs[1])
+        shader = add.outputs[0]
+    elif not opaque:
+        shader = _mix_transparent(g, coverage, shader, transparent_at=0.0)
+    if hasattr(mat, "surface_render_method"):
+        method = "BLENDED" if (blends or additive) else "DITHERED"
+        if mat.surface_render_method != method:
+            mat.surface_render_method = method
+    nocull = bool(getattr(material, "nocull", False))
+    mat.use_backface_culling = not nocull
+    if not nocull and engine != "eevee":
+        backfacing = g.node("ShaderNodeNewGeometry").outputs["Backfacing"]
+        shader = _mix_transparent(g, backfacing, shader, transparent_at=1.0)
+    return shader
+
+
+def _mix_transparent(g: Graph, factor: Value, shader: Any, transparent_at: float) -> Any:
+    """Mix ``shader`` with a Transparent BSDF: transparent where ``factor`` is ``transparent_at``."""
+    mix = g.node("ShaderNodeMixShader")
+    g.feed(mix.inputs[0], factor)
+    transparent = g.node("ShaderNodeBsdfTransparent").outputs[0]
+    first, second = (transparent, shader) if transparent_at == 0.0 else (shader, transparent)
+    g.links.new(first, mix.inputs[1])
+    g.links.new(second, mix.inputs[2])
+    return mix.outputs[0]
 
 
 def new_material(name: str) -> tuple[Any, Graph]:
@@ -187,6 +242,7 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
     put("Blend Tint Over Base", float(m.blend_tint_color_over_base))
     # spec §0: without the skin path (e.g. $phong without $bumpmap) the engine draws no specular
     put("Phong Boost", float(m.boost) if m.phong else 0.0)
+    put("Luminance Phong Mask", float(m.luminance_phong_mask))
     put("Phong Exponent", exponent_constant(m))
     put("Phong Exponent Factor", float(m.exponent.factor))
     put("Fresnel Ranges", tuple(m.fresnel_ranges))
@@ -202,63 +258,10 @@ def set_parameters(node: Any, m: SourceMaterial, spec: Specialisation) -> None:
         put("Envmap Scale", float(m.envmap.scale))
     if m.selfillum is not None:
         put("Selfillum Tint", tuple(m.selfillum.tint))
-
-
-SRGB_GROUP = "Source Phong sRGB decode"
-SRGB_THRESHOLD = 0.04045
-
-
-def srgb_decode(g: Graph, rgb: Any) -> Any:
-    """spec §2.14 sRGB -> linear after the bilinear lookup (as core.model), in 6 vector nodes:
-    c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055)^2.4, the branch chosen per channel by
-    ceil(c - 0.04045) as a clamped factor (0 at and below the threshold, 1 above it, c <= 1.04).
-    A constant (a 1x1 texture folded at build time) is decoded here, with no node."""
-    if is_const(rgb):
-        return _srgb_const(rgb)
-    group = _srgb_group()
-    node = g.node("ShaderNodeGroup")
-    node.node_tree = group
-    g.links.new(rgb, node.inputs[0])
-    return node.outputs[0]
-
-
-def _srgb_const(rgb: tuple) -> tuple[float, float, float]:
-    from ...core.model import srgb_to_linear
-
-    return tuple(float(v) for v in srgb_to_linear(rgb[:3]))  # type: ignore[return-value]
-
-
-def _srgb_group() -> Any:
-    import bpy
-
-    group = bpy.data.node_groups.get(SRGB_GROUP)
-    if group is not None and group.get("source_phong_version") == 3:
-        return group
-    if group is None:
-        group = bpy.data.node_groups.new(SRGB_GROUP, "ShaderNodeTree")
-        group.interface.new_socket("Color", in_out="INPUT", socket_type="NodeSocketColor")
-        group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
-    group.nodes.clear()
-    group["source_phong_version"] = 3
-    sg = Graph(group)
-    inp, out = sg.node("NodeGroupInput"), sg.node("NodeGroupOutput")
-    c = inp.outputs[0]
-    low = sg.vscale(c, 1.0 / 12.92)  # a Mix node: cheaper than Vector Math in Cycles' SVM
-    shifted = sg.node("ShaderNodeVectorMath", operation="MULTIPLY_ADD")
-    sg.links.new(c, shifted.inputs[0])
-    shifted.inputs[1].default_value = (1.0 / 1.055,) * 3
-    shifted.inputs[2].default_value = (0.055 / 1.055,) * 3
-    gamma = sg.node("ShaderNodeGamma")  # pow per channel for a positive base (both engines)
-    sg.links.new(shifted.outputs[0], gamma.inputs["Color"])
-    gamma.inputs["Gamma"].default_value = 2.4
-    step = sg.node("ShaderNodeVectorMath", operation="CEIL")
-    sg.links.new(sg.vmath("SUBTRACT", c, (SRGB_THRESHOLD,) * 3), step.inputs[0])
-    mix = sg.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=True)
-    sg.links.new(step.outputs[0], mix.inputs[1])
-    sg.links.new(low, mix.inputs[4])
-    sg.links.new(gamma.outputs[0], mix.inputs[5])
-    sg.links.new(mix.outputs[1], out.inputs[0])
-    return group
+        lo, hi, exponent = (float(v) for v in m.selfillum.fresnel_min_max_exp)
+        bias = lo / hi if hi != 0.0 else 0.0  # spec §2.9 (C++ l.755-768)
+        put("Selfillum Fresnel", (bias, 1.0 - bias, exponent))
+        put("Selfillum Brightness", hi)
 
 
 def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> tuple[Any, Any]:
@@ -266,13 +269,21 @@ def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> 
     Linear lookup where it is the same filter (CPU float bilinear, one extension for both axes)."""
     image = images_mod.texture_image(texture)
     exact = not (native and texture.clamp_s == texture.clamp_t)
-    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact)
+    return bilinear(g, image, uv, clamp_s=texture.clamp_s, clamp_t=texture.clamp_t, exact=exact,
+                    srgb=texture.colour_space == "sRGB")  # decoded per texel (spec Q5)
 
 
 def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
-    """spec §2.2: bump-mapped N, or the interpolated vertex normal (no bump, bamask, fastpath)."""
-    if bump_rgb is None or m.fastpath or m.basemap_alpha_phong_mask:
+    """spec §2.2: bump-mapped N, or the interpolated vertex normal (bamask, fastpath, no skin path).
+
+    The skin path without $bumpmap binds the flat normal texture (127, 127, 255) (spec §1.1, §7
+    step 2), whose decoded tangent-space normal (-1/255, -1/255, 1) is tilted by ~0.32° from the
+    vertex normal: that constant texel goes through the same tangent-space lookup as a bump map.
+    The plain VertexLitGeneric path (no skin shader, spec §0) binds no normal map at all."""
+    if m.fastpath or m.basemap_alpha_phong_mask or (bump_rgb is None and not m.phong):
         return g.node("ShaderNodeNewGeometry").outputs["Normal"]
+    if bump_rgb is None:
+        bump_rgb = FLAT_BUMP_TEXEL
     # Source normal maps are DirectX-style (green = -V in Blender's UV space): flip green for
     # Blender's OpenGL-style tangent frame (spec §8 Q6).
     # A texel decoding to a zero-length vector (2c - 1 = 0, e.g. a float (0.5, 0.5, 0.5)) has no

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 from typing import Literal
 
 from ...core.params import SourceMaterial
+from ...core.texture import Texture
 
 LightKind = Literal["point", "spot", "sun"]
 MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
@@ -31,9 +32,16 @@ class Specialisation:
     rim_mask: bool = False
     lightwarp: str = ""  # image name of the light warp ("" = none)
     phongwarp: str = ""
+    # (clamp s, clamp t) of each warp: the VTF's CLAMPS/CLAMPT flags address it (spec §4 item 6), as the model
+    lightwarp_clamp: tuple[bool, bool] = (False, False)
+    phongwarp_clamp: tuple[bool, bool] = (False, False)
     envmap: str = ""
-    selfillum: bool = False
+    # spec §2.9: "" (no SELFILLUM combo), "alpha" (mask = base alpha), "mask" ($selfillummask
+    # texture, per RGB channel) or "fresnel" ($selfillumfresnel: vertex-normal Fresnel x base alpha)
+    selfillum: Literal["", "alpha", "mask", "fresnel"] = ""
     blend_tint: bool = False
+    half_lambert: bool = True  # spec §2.4 (skin path) / §0 plain path, §6 $phongdisablehalflambert
+    luminance_mask: bool = False  # spec §6: mask = lerp(mask, luminance(base), ctrl) (later branches)
     bamask_alpha: bool = False  # alpha = M.a (spec §2.12: bamask, selfillum or blendtint)
     alpha: bool = False  # the material emits alpha (mix with Transparent)
     uber: bool = False
@@ -54,6 +62,8 @@ class Specialisation:
             (self.phongwarp, "pw"),
             (self.envmap, "env"),
             (self.selfillum, "si"),
+            (not self.half_lambert, "lam"),
+            (self.luminance_mask, "lum"),
             (self.alpha, "a"),
         ):
             if flag:
@@ -67,6 +77,7 @@ def specialise(
     images: Mapping[str, str] | None = None,
     uber: bool = False,
     roles: frozenset[str] | set[str] | None = None,
+    clamps: Mapping[str, tuple[bool, bool]] | None = None,
 ) -> Specialisation:
     """The features ``material`` needs with ``lights`` (kinds, in slot order).
 
@@ -74,6 +85,7 @@ def specialise(
     (light warp, phong warp, envmap), so that a different warp texture is a different group.
     ``roles``: the texture roles actually decoded (default: every slot of the material); a
     slot without a texture is the engine's stand-in, i.e. a constant (spec §1.1).
+    ``clamps``: role -> the (CLAMPS, CLAMPT) flags of the warp textures (default: wrap both).
     """
     if len(lights) > MAX_LIGHTS:
         raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
@@ -81,6 +93,7 @@ def specialise(
         if kind not in ("point", "spot", "sun"):
             raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
     images = dict(images or {})
+    clamps = dict(clamps or {})
     m = material
 
     def has(role: str) -> bool:
@@ -104,6 +117,7 @@ def specialise(
     rim = m.rim.enabled and not fast and m.phong  # spec §0: no skin path, no rim
     rim_mask = rim and m.rim.mask != 0.0 and has_exp
     mask_source = m.mask_source
+    selfillum = _selfillum(m, has("selfillummask"))
     mask_input = (mask_source == "base_alpha" and has("base")) or (mask_source == "bump_alpha" and has("bump"))
     if uber:
         return Specialisation(
@@ -118,9 +132,13 @@ def specialise(
             rim_mask=True,
             lightwarp=images.get("lightwarp", ""),
             phongwarp=images.get("phongwarp", ""),
+            lightwarp_clamp=clamps.get("lightwarp", (False, False)),
+            phongwarp_clamp=clamps.get("phongwarp", (False, False)),
             envmap=images.get("envmap", "") if m.envmap is not None else "",
-            selfillum=m.selfillum is not None,
-            blend_tint=m.blend_tint_by_base_alpha,
+            selfillum=selfillum,
+            blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
+            half_lambert=bool(m.half_lambert),
+            luminance_mask=True,  # ctrl 0 gives the mask unchanged
             bamask_alpha=m.basemap_alpha_phong_mask,
             alpha=uses_alpha(m),
             uber=True,
@@ -137,14 +155,65 @@ def specialise(
         rim_mask=rim_mask,
         lightwarp=images.get("lightwarp", "") if has("lightwarp") else "",
         phongwarp=images.get("phongwarp", "") if has("phongwarp") else "",
+        lightwarp_clamp=clamps.get("lightwarp", (False, False)) if has("lightwarp") else (False, False),
+        phongwarp_clamp=clamps.get("phongwarp", (False, False)) if has("phongwarp") else (False, False),
         envmap=images.get("envmap", "") if (m.envmap is not None and has("envmap")) else "",
-        selfillum=m.selfillum is not None,
-        blend_tint=m.blend_tint_by_base_alpha,
+        selfillum=selfillum,
+        blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
+        half_lambert=bool(m.half_lambert),
+        luminance_mask=m.luminance_phong_mask != 0.0,
         bamask_alpha=m.basemap_alpha_phong_mask,
         alpha=uses_alpha(m),
     )
 
 
+def _selfillum(m: SourceMaterial, has_mask: bool) -> Literal["", "alpha", "mask", "fresnel"]:
+    """spec §2.9: which self-illumination variant runs (``m.selfillum`` is None when the resolver
+    cleared $selfillum on an opaque base texture)."""
+    if m.selfillum is None:
+        return ""
+    if m.selfillum.fresnel:
+        return "fresnel"
+    return "mask" if has_mask else "alpha"
+
+
+VTF_ALPHA_FLAGS = 0x1000 | 0x2000  # ONEBITALPHA | EIGHTBITALPHA (SDK 2013 public/vtf/vtf.h)
+DEFAULT_ALPHA_REF = 0.7  # CShaderShadowDX8::SetDefaultState: AlphaFunc(GEQUAL, 0.7)
+
+
+def texture_is_translucent(tex: Texture | None) -> bool:
+    """ITexture::IsTranslucent: the VTF has ONEBITALPHA or EIGHTBITALPHA; an image that is no VTF
+    counts as translucent when a texel's alpha is below 1; a stand-in never (as core.model)."""
+    if tex is None or tex.stand_in:
+        return False
+    if tex.source_file.lower().endswith(".vtf"):
+        return bool(tex.flags & VTF_ALPHA_FLAGS)
+    return bool((tex.pixels[..., 3] < 1.0).any())
+
+
+def alpha_blends(m: SourceMaterial, base: Texture | None) -> bool:
+    """The framebuffer blends with the shader's alpha (BaseShader.cpp SetNormalBlendingShadowState /
+    SetAdditiveBlendingShadowState, the rule core.model follows): only with a base texture, then
+    $alpha < 1 or $vertexalpha, or $translucent on a translucent base without $selfillum or
+    $alphatest. Otherwise the pixel is written opaque (alpha 1) whatever the shader's alpha."""
+    if not m.has("base"):
+        return False
+    if m.alpha < 1.0 or getattr(m, "vertex_alpha", False):
+        return True
+    if m.selfillum is not None or m.alpha_test or not m.translucent:
+        return False
+    return texture_is_translucent(base)
+
+
+def alpha_test_reference(m: SourceMaterial) -> float:
+    """$alphatestreference when > 0 (DrawSkin_DX9_Internal sets AlphaFunc(GEQUAL, ref) only then),
+    else the default shadow state's 0.7."""
+    ref = float(getattr(m, "alpha_test_reference", 0.0))
+    return ref if ref > 0.0 else DEFAULT_ALPHA_REF
+
+
 def uses_alpha(m: SourceMaterial) -> bool:
-    """The engine blends or alpha-tests only with $translucent / $alphatest / $alpha < 1."""
-    return bool(m.translucent or m.alpha_test or m.alpha < 1.0)
+    """The group outputs the shader's alpha (spec §2.12) because blending or the alpha test may
+    read it; otherwise the material is opaque (alpha 1)."""
+    return bool(m.translucent or m.alpha_test or m.alpha < 1.0 or getattr(m, "vertex_alpha", False)
+                or getattr(m, "additive", False))
