@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from source_phong_addon.harness import corpus as corpus_location
+
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-CORPUS = SHARED / "corpus" / "vmt"
+FIXTURES = corpus_location.FIXTURES
 SAMPLES = REPO / "sample_vmts"
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
 
@@ -30,9 +31,26 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def corpus() -> Path:
-    if not CORPUS.is_dir():
-        pytest.fail(f"the shared corpus is missing: {CORPUS}")
-    return CORPUS
+    """The full material corpus (optional: SOURCE_PHONG_CORPUS or ../shared/corpus/vmt); tests
+    that need all of it skip where it is absent."""
+    root = corpus_location.corpus_root()
+    if root is None:
+        pytest.skip(corpus_location.missing_reason())
+    return root
+
+
+@pytest.fixture(scope="session")
+def fixture_corpus() -> Path:
+    """The redistributable subset of the corpus that ships with the repository (same layout:
+    ``<owner>__<repo>/<original path>``; tests/fixtures/SOURCES.md)."""
+    return FIXTURES
+
+
+@pytest.fixture(scope="session")
+def any_corpus() -> Path:
+    """The full corpus where present, else the shipped subset: for tests that hold for every
+    real material (read, resolve, evaluate) and assert no count."""
+    return corpus_location.corpus_root() or FIXTURES
 
 
 @pytest.fixture(scope="session")

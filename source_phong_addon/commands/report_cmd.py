@@ -17,7 +17,6 @@ from .. import cli
 HELP = "render the accuracy report: error against time, both modes, both engines, anchors, extremes"
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_vmts"
-CORPUS = REPO.parent / "shared" / "corpus" / "vmt"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +43,7 @@ def _phong_vmts(folder: Path) -> list[Path]:
 def run(args: argparse.Namespace) -> int:
     from ..core.ingest import load
     from ..harness import report
+    from ..harness.corpus import corpus_root
 
     quick = bool(args.quick)
     limit = args.materials if args.materials is not None else (4 if quick else 6)  # ~10 min full on 2 cores
@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
             raise cli.UsageError(f"no such file or folder: {v}")
         paths += sorted(p.rglob("*.vmt")) if p.is_dir() else [p]
     samples = sorted(SAMPLES.rglob("*.vmt"))
-    corpus = _phong_vmts(CORPUS) if CORPUS.is_dir() else []
+    root = corpus_root()  # optional: SOURCE_PHONG_CORPUS or ../shared/corpus/vmt
+    corpus = _phong_vmts(root) if root is not None else []
     half = max(limit // 2, 1)
     paths += samples[:half] + corpus[: max(limit - min(len(samples), half), 0)]
     materials, skipped = [], []

@@ -131,7 +131,8 @@ def test_preferences_round_trip(tmp_path):
     assert outs[1] == ["/games/tf;/games/hl2/hl2_misc_dir.vpk", "sdk2013-sp", "BLENDER"]
 
 
-def test_batch_import_of_the_corpus_reopens_intact(corpus, tmp_path):
+def test_batch_import_of_the_corpus_reopens_intact(any_corpus, tmp_path):
+    corpus = any_corpus
     out = tmp_path / "library.blend"
     run = subprocess.run(
         [sys.executable, "-m", "source_phong_addon", "import", str(corpus), str(SAMPLE_DIR),
@@ -139,7 +140,7 @@ def test_batch_import_of_the_corpus_reopens_intact(corpus, tmp_path):
         capture_output=True, text=True, cwd=REPO, timeout=600,
     )
     summary = json.loads(run.stdout[run.stdout.index("{"):])
-    assert summary["total"] == 135 + len(SAMPLES)
+    assert summary["total"] == len(list(corpus.rglob("*.vmt"))) + len(SAMPLES)
     # Only a truly malformed file may fail; every failure names its file and reason.
     assert summary["imported"] >= summary["total"] - 2, summary["failed"]
     assert all(f["path"] and f["error"] for f in summary["failed"])
@@ -245,8 +246,9 @@ def test_mode_switch_rebuilds_as_blender_lit_and_back(addon, empty_scene):
     assert "Source Phong" in back.node_tree.nodes
 
 
-def test_operator_imports_a_whole_folder_the_corpus(addon, empty_scene, corpus):
+def test_operator_imports_a_whole_folder_the_corpus(addon, empty_scene, any_corpus):
     bpy = addon
+    corpus = any_corpus
     res = bpy.ops.import_scene.source_phong_vmt(directory=str(corpus), filepath=str(corpus))
     assert res == {"FINISHED"}
     imported = [m for m in bpy.data.materials if "source_phong_vmt" in m]

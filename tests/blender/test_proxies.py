@@ -11,7 +11,8 @@ import pytest
 
 from source_phong_addon.core import proxies as core
 
-GLIDE = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "vmt" / "StyledStrike__gmod-glide"
+# shipped with the repository (tests/fixtures/SOURCES.md): a 23-frame animated VTF
+GLIDE = Path(__file__).resolve().parents[1] / "fixtures" / "corpus" / "StyledStrike__gmod-glide"
 
 VMT = """VertexLitGeneric
 {

@@ -13,7 +13,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 GOLDEN = HERE / "golden"
-CORPUS = HERE.parents[1].parent / "shared" / "corpus" / "vmt"
+FIXTURES = HERE.parent / "fixtures" / "corpus"  # the shipped subset (tests/fixtures/SOURCES.md)
 
 CASES = [
     "tpan496__Horde/content/materials/models/weapons/w_stickybomb/w_stickybomb_red.vmt",
@@ -46,14 +46,27 @@ def golden_name(case: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "__", case.removesuffix(".vmt")) + ".json"
 
 
+def case_root(case: str) -> Path | None:
+    """The folder holding ``case``: the shipped fixtures, else the full corpus where present."""
+    from source_phong_addon.harness.corpus import corpus_root
+
+    for root in (FIXTURES, corpus_root()):
+        if root is not None and (root / case).is_file():
+            return root
+    return None
+
+
 def render(case: str) -> str:
     """The resolved-material JSON of one corpus case (inspect's schema, textures not looked up)."""
     from source_phong_addon.commands.inspect_cmd import material_payload
     from source_phong_addon.core.resolve import read_material
 
-    data = material_payload(read_material(CORPUS / case))
+    root = case_root(case)
+    if root is None:
+        raise FileNotFoundError(f"{case}: in neither the fixtures nor the corpus")
+    data = material_payload(read_material(root / case))
     text = json.dumps(data, indent=1, sort_keys=False)
-    return text.replace(str(CORPUS.resolve()), "<corpus>").replace(str(CORPUS), "<corpus>") + "\n"
+    return text.replace(str(root.resolve()), "<corpus>").replace(str(root), "<corpus>") + "\n"
 
 
 def regenerate() -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import os
 from pathlib import Path
 
 import pytest
@@ -165,20 +165,28 @@ def test_missing_root_is_an_error(tmp_path: Path):
         GameFileSystem(game=tmp_path)
 
 
-def test_lookups_are_indexed(tmp_path: Path):
-    """10 000 lookups (hits and misses) over 2 000 files well under a second: no per-lookup scans."""
+def test_lookups_are_indexed(tmp_path: Path, monkeypatch):
+    """10 000 lookups (hits and misses) over 2 000 files list each folder once: no per-lookup
+    scans (counted, not timed)."""
     for i in range(2000):
         write(tmp_path / "materials" / "models" / f"d{i % 20}" / f"T{i}.vtf", b"x")
     fs = GameFileSystem([tmp_path])
-    t0 = time.perf_counter()
+    listed: list[str] = []
+    real_listdir = os.listdir
+
+    def counting_listdir(path):
+        listed.append(os.fspath(path))
+        return real_listdir(path)
+
+    monkeypatch.setattr(os, "listdir", counting_listdir)
     hits = sum(fs.find(f"materials/models/d{i % 20}/t{i % 4000}.vtf") is not None for i in range(10000))
-    elapsed = time.perf_counter() - t0
     assert hits == 6000  # t0..t1999 exist, looked up 3 times each over 10 000 tries
-    assert elapsed < 1.0, elapsed
+    # at most the root, materials, models and the 20 d-folders, each once
+    assert 0 < len(listed) == len(set(listed)) <= 23, len(listed)
 
 
-def test_corpus_vmt_textures_resolve(corpus: Path):
-    vmt = corpus / "lasa01__plumber_core/plumber_fs/tests/test_filesystem/game/materials/de_test/grid.vmt"
+def test_corpus_vmt_textures_resolve(fixture_corpus: Path):
+    vmt = fixture_corpus / "lasa01__plumber_core/plumber_fs/tests/test_filesystem/game/materials/de_test/grid.vmt"
     fs = GameFileSystem.for_vmt(vmt)
     assert fs.locate("materials/de_test/grid.vtf").endswith("grid.vtf")
     assert fs.read("materials/DE_TEST/Grid_Normal.vtf")[:4] == b"VTF\0"

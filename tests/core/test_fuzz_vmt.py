@@ -97,20 +97,41 @@ def test_arbitrary_bytes(data):
     _check(decode(data))
 
 
-def test_pathological_inputs_stay_fast():
-    import time
+def _work(text: str) -> int:
+    """The calls (Python and C) that checking ``text`` makes: a measure of work that, unlike a
+    clock, is the same on every machine."""
+    import sys
 
-    for text in (
-        '"' * 50_000,
-        "{" * 50_000,
-        "A {" + " $a 1" * 20_000 + " }",
-        "/*" * 30_000,
-        "x" * 200_000,
-        "A { " + "B { " * 63 + "}" * 64,
-    ):
-        t = time.perf_counter()
+    calls = [0]
+
+    def count(frame, event, arg):
+        calls[0] += 1
+
+    sys.setprofile(count)
+    try:
         _check(text)
-        assert time.perf_counter() - t < 5.0
+    finally:
+        sys.setprofile(None)
+    return calls[0]
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda k: '"' * k,
+        lambda k: "{" * k,
+        lambda k: "A {" + " $a 1" * (k // 2) + " }",
+        lambda k: "/*" * k,
+        lambda k: "x" * (4 * k),
+        lambda k: "A { " + "B { " * 63 + "}" * 64,  # the deepest nesting allowed, any size
+    ],
+    ids=["quotes", "braces", "many-keys", "comments", "one-token", "deep"],
+)
+def test_pathological_inputs_stay_linear(make):
+    """Work grows linearly with the size of a pathological input: doubling it at most doubles
+    the calls (plus a constant), where a per-character rescan would quadruple them."""
+    small, large = _work(make(10_000)), _work(make(20_000))
+    assert large <= 2.1 * small + 1000, (small, large)
 
 
 @pytest.mark.slow

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import os
 import struct
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,9 +23,10 @@ from hypothesis import strategies as st
 from sourcepp import vtfpp
 
 from source_phong_addon.core.vtf import VTFError, decode
+from source_phong_addon.harness.corpus import FIXTURES, corpus_root
 
 EXAMPLES = int(os.environ.get("SOURCE_PHONG_FUZZ_EXAMPLES", "300"))
-CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "vmt"
+CORPUS = corpus_root()
 
 SEEDS = [
     "tpan496__Horde/content/materials/models/horde/gonarch/crown.vtf",  # 7.0 DXT1 128x16
@@ -43,7 +42,9 @@ def _synthetic() -> list[bytes]:
     F = vtfpp.ImageFormat
     out = []
     img = np.random.default_rng(0).integers(0, 256, (8, 8, 4), dtype=np.uint8)
-    for fmt, cube, ver in [(F.BGRA8888, True, 4), (F.ATI2N, False, 4), (F.DXT5, False, 5)]:
+    # 7.0 and 7.1 too: their shorter headers are the ones a corpus seed would otherwise bring
+    for fmt, cube, ver in [(F.BGRA8888, True, 4), (F.ATI2N, False, 4), (F.DXT5, False, 5),
+                           (F.DXT1, False, 0), (F.BGRA8888, False, 1)]:
         o = vtfpp.VTF.CreationOptions()
         o.output_format = fmt
         o.is_cubemap = cube
@@ -56,7 +57,19 @@ def _synthetic() -> list[bytes]:
     return out
 
 
-SEED_DATA = [(CORPUS / p).read_bytes() for p in SEEDS if (CORPUS / p).is_file()] + _synthetic()
+def _seed_files() -> list[bytes]:
+    """Each seed from the shipped fixtures (tests/fixtures/SOURCES.md) or, for those only the full
+    corpus has, from the corpus when it is present."""
+    out = []
+    for p in SEEDS:
+        for root in (FIXTURES, CORPUS):
+            if root is not None and (root / p).is_file():
+                out.append((root / p).read_bytes())
+                break
+    return out
+
+
+SEED_DATA = _seed_files() + _synthetic()
 
 # (offset, struct format) of every header field a decoder trusts.
 FIELDS = [
@@ -117,16 +130,13 @@ def mutated(draw) -> bytes:
 )
 @given(mutated())
 def test_mutated_headers_only_raise_vtf_error(data: bytes):
-    t0 = time.perf_counter()
     try:
         hdr, px = decode(data, "fuzz.vtf")
     except VTFError as exc:
         assert exc.path == "fuzz.vtf" and exc.reason
         return
-    finally:
-        assert time.perf_counter() - t0 < 5.0, "a single decode took over 5 s"
-    # Accepted: pixels are bounded by the data the file holds and decode with srctools too (or
-    # are refused by it with VTFError).
+    # Accepted: pixels are bounded by the data the file holds (so is the work of decoding them)
+    # and decode with srctools too (or are refused by it with VTFError).
     assert px.nbytes <= 64 * len(data) + 16 * 4 * 4 * 64, (px.shape, len(data))
     assert px.shape[:3] == (hdr.frames, 6 if hdr.is_cubemap else 1, hdr.height)
     try:

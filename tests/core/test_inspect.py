@@ -8,8 +8,9 @@ import os
 import pytest
 
 from source_phong_addon import cli
+from source_phong_addon.harness.corpus import missing_reason
 
-from .golden_cases import CASES, GOLDEN, golden_name, render
+from .golden_cases import CASES, GOLDEN, case_root, golden_name, render
 
 REGEN = os.environ.get("SOURCE_PHONG_REGEN_GOLDEN") == "1"
 
@@ -84,9 +85,11 @@ def test_patch_cycle_reports_an_error(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.rsplit("/", 1)[-1])
-def test_golden(case, corpus):
+def test_golden(case):
     """Goldens were checked by hand against the spec (see the report); regenerate with
     SOURCE_PHONG_REGEN_GOLDEN=1 and read the diff before committing."""
+    if case_root(case) is None:
+        pytest.skip(f"{case} is not in the shipped fixtures: {missing_reason()}")
     path = GOLDEN / golden_name(case)
     got = render(case)
     if REGEN:

@@ -113,7 +113,7 @@ def test_deep_nesting_is_refused_not_recursed():
         parse("A {" + " b {" * 200 + " }" * 201, "deep.vmt")
 
 
-def test_agrees_with_srctools_on_the_corpus(corpus):
+def test_agrees_with_srctools_on_the_corpus(any_corpus):
     """Differential check: where srctools parses a corpus file, the trees agree key for key."""
     from srctools.keyvalues import Keyvalues
 
@@ -130,7 +130,7 @@ def test_agrees_with_srctools_on_the_corpus(corpus):
         return [(c.key.lower(), flat_ours(c) if c.is_block else c.value) for c in node.children]
 
     compared = 0
-    for path in sorted(corpus.rglob("*.vmt")):
+    for path in sorted(any_corpus.rglob("*.vmt")):
         text = decode(path.read_bytes())
         try:
             theirs = Keyvalues.parse(text, str(path), allow_escapes=False)

@@ -204,16 +204,16 @@ def test_sample_alyx_face(samples):
     assert set(m.textures) == {"base", "bump", "exponent"}
 
 
-def test_every_corpus_vmt_reads_and_resolves(corpus):
+def test_every_corpus_vmt_reads_and_resolves(any_corpus):
     n = 0
-    for path in sorted(corpus.rglob("*.vmt")):
+    for path in sorted(any_corpus.rglob("*.vmt")):
         m = read_material(path)
         assert m.shader and m.profile == "sdk2013-mp"
         n += 1
-    assert n == 135
+    assert n >= 97  # the shipped subset (tests/fixtures) has 97, the full corpus 135
 
 
-def test_every_corpus_vmt_resolves_for_every_profile(corpus):
+def test_every_corpus_vmt_resolves_for_every_profile(any_corpus):
     for profile in ("sdk2013-sp", "rd"):
-        for path in sorted(corpus.rglob("*.vmt"))[:60]:
+        for path in sorted(any_corpus.rglob("*.vmt"))[:60]:
             assert read_material(path, profile=profile).profile == profile

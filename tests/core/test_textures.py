@@ -208,8 +208,8 @@ def test_env_cubemap_is_a_stand_in(tmp_path: Path):
     assert tex.stand_in and tex.is_cubemap and "run time" in warnings[0]
 
 
-def test_corpus_material_textures(corpus: Path):
-    vmt = corpus / "lasa01__plumber_core/plumber_fs/tests/test_filesystem/game/materials/de_test/grid.vmt"
+def test_corpus_material_textures(fixture_corpus: Path):
+    vmt = fixture_corpus / "lasa01__plumber_core/plumber_fs/tests/test_filesystem/game/materials/de_test/grid.vmt"
     fs = GameFileSystem.for_vmt(vmt)
     tex, warnings = load_textures(material(base="de_test/grid", bump="de_test/grid_normal"), fs, TextureCache())
     assert warnings == []

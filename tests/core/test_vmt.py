@@ -290,10 +290,10 @@ def test_base_directive_merges_under_own_keys(tmp_path):
     assert "#base materials/models/base.vmt" in m.vars["$phong"].source
 
 
-def test_corpus_patch_free_files_evaluate(corpus):
+def test_corpus_patch_free_files_evaluate(any_corpus):
     n = 0
-    for path in sorted(corpus.rglob("*.vmt")):
+    for path in sorted(any_corpus.rglob("*.vmt")):
         m = read_vmt(path, fs=GameFileSystem.for_vmt(path))
         assert m.shader
         n += 1
-    assert n == 135
+    assert n >= 97  # the shipped subset (tests/fixtures) has 97, the full corpus 135

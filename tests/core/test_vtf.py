@@ -92,15 +92,17 @@ def test_corpus_header_facts(corpus: Path):
     assert glow.has("CLAMPS") and glow.has("CLAMPT") and not glow.has("SRGB")
 
 
-def test_animated_frames_are_all_decoded(decoded_corpus):
-    by_name = {p.name: (h, a) for p, h, a, _ in decoded_corpus}
-    hdr, px = by_name["afterburner_base.vtf"]
+def test_animated_frames_are_all_decoded(fixture_corpus: Path):
+    path = fixture_corpus / "StyledStrike__gmod-glide/materials/glide/effects/afterburner_base.vtf"
+    hdr, px = decode(path.read_bytes(), str(path), "sourcepp")
+    _, other = decode(path.read_bytes(), str(path), "srctools")
+    assert np.abs(px - other).max() <= ONE_LSB
     assert hdr.frames == 23 and px.shape[0] == 23
     assert np.abs(px[0] - px[11]).mean() > 0.01  # the frames really differ
 
 
-def test_cubemap_texture_from_corpus(corpus: Path):
-    path = corpus / "gemidyne__microtf2/assets/datapacks/warioware_mapassets/materials/liquids/slimeglow.vtf"
+def test_cubemap_texture_from_corpus(fixture_corpus: Path):
+    path = fixture_corpus / "gemidyne__microtf2/assets/datapacks/warioware_mapassets/materials/liquids/slimeglow.vtf"
     tex = load_texture(path.read_bytes(), str(path), "liquids/slimeglow", "envmap", "sRGB")
     assert tex.is_cubemap and tex.cube_faces.shape == (1, 6, 256, 256, 4)
     assert tex.pixels.shape == (1, 256, 256, 4)
@@ -209,9 +211,9 @@ def good() -> bytes:
 
 
 @pytest.fixture(scope="module")
-def good72(corpus: Path) -> bytes:
+def good72(fixture_corpus: Path) -> bytes:
     return (
-        corpus / "redsunservers__VSH-Rewrite/materials/models/player/hwm_saxton_hale/shades/eye-saxxy.vtf"
+        fixture_corpus / "redsunservers__VSH-Rewrite/materials/models/player/hwm_saxton_hale/shades/eye-saxxy.vtf"
     ).read_bytes()
 
 

@@ -1,0 +1,38 @@
+"""Where the optional full test corpus of real materials lives (no bpy).
+
+The corpus is a tree ``<owner>__<repo>/<path in that repository>`` of VMT/VTF files from public
+game projects. It is not part of the repository: ``SOURCE_PHONG_CORPUS=DIR`` names it, else a
+``shared/corpus/vmt`` folder beside the repository is used when there is one. The repository
+itself carries a small, redistributable subset with the same layout (``tests/fixtures/corpus``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+ENV = "SOURCE_PHONG_CORPUS"
+REPO = Path(__file__).resolve().parents[2]
+BESIDE_REPO = REPO.parent / "shared" / "corpus" / "vmt"
+FIXTURES = REPO / "tests" / "fixtures" / "corpus"
+
+
+def corpus_root() -> Path | None:
+    """The full corpus folder, or None where there is none.
+
+    An explicitly named folder that does not exist is an error (a typo must not silently skip
+    every corpus test); an empty variable means "no corpus"."""
+    named = os.environ.get(ENV)
+    if named is not None:
+        if not named:
+            return None
+        path = Path(named).expanduser()
+        if not path.is_dir():
+            raise FileNotFoundError(f"{ENV}={named}: no such folder")
+        return path
+    return BESIDE_REPO if BESIDE_REPO.is_dir() else None
+
+
+def missing_reason() -> str:
+    return (f"needs the full material corpus: set {ENV}=DIR (a tree of <owner>__<repo>/... VMT/VTF "
+            f"files) or place it at ../shared/corpus/vmt beside the repository")
