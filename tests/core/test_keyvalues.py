@@ -141,4 +141,5 @@ def test_agrees_with_srctools_on_the_corpus(any_corpus):
             (r.real_name.lower(), flat(r)) for r in theirs
         ], path
         compared += 1
-    assert compared >= 130
+    # srctools parses all but 5 of the full corpus's 135 files, and all 97 of the shipped subset
+    assert compared >= min(130, len(list(any_corpus.rglob("*.vmt"))))
