@@ -171,5 +171,33 @@ def test_frame_atlas_lookup_renders_the_chosen_frame_exactly(empty_scene, render
     centres = (np.arange(size) + 0.5) / size
     u, v = np.meshgrid(centres, 1.0 - centres)  # row 0 at the top
     want = sample(dataclasses.replace(tex, pixels=texels[k:k + 1]), np.stack([u, v], -1) * 1.6 - 0.3)[..., :3]
-    tolerance = 2e-6 if engine == "cycles" else 1e-3  # EEVEE's beauty is half float (blender_headless.md)
-    assert np.abs(got - want).max() < tolerance  # a texel step is 1/255 = 4e-3; a wrong frame ~0.5
+    tolerance = _atlas_lookup_bound(frame_size=(6, 5), uv_scale=1.6, uv_offset=-0.3)
+    if engine != "cycles":  # EEVEE's beauty is half float (blender_headless.md): one step below 1
+        tolerance += 2.0**-11
+    err = float(np.abs(got - want).max())
+    assert err <= tolerance, (err, tolerance)  # a texel step is 1/255 = 4e-3; a wrong frame ~0.5
+
+
+def _atlas_lookup_bound(frame_size: tuple[int, int], uv_scale: float, uv_offset: float) -> float:
+    """A float32 bound on |render - core.texture.sample| for the 4-tap lookup of
+    nodes/sampling.py (bilinear), counted in half-ulps of each operation's operands.
+
+    The taps are Closest lookups at texel centres, exact while the index is right; only the
+    weights fx, fy and the mix round. With h(x) the half-ulp of float32 values up to x:
+      * UV at the pixel centre (the renderer's barycentric interpolation of the corner UVs, a
+        handful of roundings of values <= 1): 8 h(1);
+      * uv' = uv * scale + offset (MULTIPLY, ADD): scale * e_uv + 2 h(|uv'|max);
+      * p = uv' * n - 0.5 (MULTIPLY_ADD, two roundings), f = p - floor(p) (one more):
+        e_f = n * e_uv' + 2 h(|p|max) + h(1);
+      * the bilinear changes by at most |c1 - c0| <= 1 per unit of fx or fy, and its three Mix
+        nodes round three times each: e <= e_fx + e_fy + 9 h(1)."""
+    def h(x: float) -> float:  # half an ulp of float32 values of magnitude up to x
+        return 2.0 ** (np.floor(np.log2(max(x, 2.0**-126))) - 24)
+
+    uv_max = max(abs(uv_offset), abs(uv_scale + uv_offset))
+    e_uv = 8 * h(1.0)
+    e_uv2 = uv_scale * e_uv + 2 * h(uv_max)
+    e = 9 * h(1.0)
+    for n in frame_size:
+        e += n * e_uv2 + 2 * h(n * uv_max + 0.5) + h(1.0)
+    return float(e)
