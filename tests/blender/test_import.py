@@ -162,7 +162,7 @@ def test_batch_import_of_the_corpus_reopens_intact(any_corpus, tmp_path):
     n_mats, n_groups, n_imgs, packed, loaded = json.loads(line[-1][6:])
     assert n_mats == summary["imported"]
     assert 1 <= n_groups < n_mats  # identical specialisations share one node group
-    assert n_imgs > 50 and packed and loaded
+    assert n_imgs > 25 and packed and loaded  # 32 textures load from the shipped subset, > 50 from the corpus
 
 
 def _light(bpy, scene, name, kind, energy, location):
