@@ -32,8 +32,9 @@ def run(args: argparse.Namespace) -> int:
     m = entry["metrics"]
     ok = m["pixels"] > 0 and m["max_all"] <= args.bound
     entry["passes"] = ok
-    text = (f"{path} [{args.engine}, {args.scene}, {args.resolution}px]: max {m['max_all']:.3f}/255 "
-            f"(R {m['max'][0]:.3f} G {m['max'][1]:.3f} B {m['max'][2]:.3f}), rmse {max(m['rmse']):.3f}, "
-            f"p99 {max(m['p99']):.3f} on {m['pixels']} px: {'ok' if ok else 'OVER the bound'}")
+    from ..harness.compare import metrics_text
+
+    verdict = "ok" if ok else ("OVER the bound" if m["pixels"] else "FAILED: nothing to compare")
+    text = f"{path} [{args.engine}, {args.scene}, {args.resolution}px]: {metrics_text(m)}: {verdict}"
     cli.emit(args, entry, text)
     return cli.EXIT_OK if ok else cli.EXIT_FAILED

@@ -1,6 +1,7 @@
 """``source-phong render MATERIAL.vmt|FOLDER``: headless render on a canonical scene.
 
-One VMT: writes OUT.exr (the G-buffer: beauty, position, shading normal, UV, coverage, under
+One VMT: writes OUT.exr (the G-buffer: beauty, position, UV, coverage and the interpolated
+per-vertex frame — vertex normal, tangent, binormal sign — under
 Blender's channel names) and OUT.json (the scene file of docs/formats.md, naming those channels),
 so ``source-phong reference MATERIAL.vmt --scene OUT.json --gbuffer OUT.exr --out REF.exr`` can
 evaluate the model on the same samples (harness/render.py). A FOLDER: renders every .vmt under it
@@ -107,9 +108,9 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
         entry["tile"] = [row, col]
         m = entry["metrics"]
         verdict = ("ok  " if entry["passes"] else "OVER") if args.mode == "source" else "    "
-        lines.append(f"{verdict} tile {len(tiles)} (row {row}, col {col})  {str(rel):44s}"
-                     f" max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}  p99 {max(m['p99']):.3f}"
-                     f"  ({m['pixels']} px)")
+        numbers = (f" max {m['max_all']:6.3f}/255  rmse {max(m['rmse']):.3f}  p99 {max(m['p99']):.3f}"
+                   f"  ({m['pixels']} px)") if m["pixels"] else "  no pixels compared"
+        lines.append(f"{verdict} tile {len(tiles)} (row {row}, col {col})  {str(rel):44s}{numbers}")
         entries.append(entry)
     sheet = str(contact_sheet(tiles, out / "contact_sheet.png", columns=columns)) if tiles else None
     ok = not failed and all(e["passes"] for e in entries)

@@ -1,8 +1,12 @@
 """Render vs model, in the units the target is stated in: sRGB-encoded 8-bit levels.
 
-The model is evaluated on the render's own G-buffer (world position, the shading normal the
-group used, UV) with the scene's camera, lights and ambient cube, so the only differences left
-are the node group's arithmetic and the engine's float precision. Both sides are clamped to
+The model is evaluated on the render's own G-buffer (world position, UV and the interpolated
+per-vertex frame — vertex normal, tangent, binormal sign — from which the model applies the normal
+map itself; never the group's own shading normal or alpha) with the scene's camera, lights and
+ambient cube, so a node group that departs from the engine's rules shows as a difference.
+Opacity is the engine's (spec §1.1): an opaque material is compared opaque (alpha 1, whatever the
+base alpha), an alpha-tested one drawn where the model's alpha passes the test, a translucent
+one blended by the model's alpha. Both sides are clamped to
 [0, 1] (LDR write, spec §2.12), sRGB-encoded and scaled to 0..255. Pixels on the silhouette
 (a 3 × 3 neighbourhood touching the background) are left out: there, one pixel centre sample
 of a curved surface is not comparable to anything.
@@ -45,6 +49,8 @@ class Metrics:
         return d
 
     def summary(self) -> str:
+        if self.pixels == 0:
+            return "no pixels compared (none covered away from the silhouette)"
         return (f"max {self.max_all:.3f}/255 (R {self.max[0]:.3f} G {self.max[1]:.3f} B {self.max[2]:.3f}), "
                 f"rmse {max(self.rmse):.3f}, p99 {max(self.p99):.3f} on {self.pixels} px")
 
@@ -82,9 +88,44 @@ def metrics(rendered: np.ndarray, expected: np.ndarray, mask: np.ndarray) -> Met
     )
 
 
-def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr: str | Path) -> Metrics:
+def metrics_text(m: Mapping[str, Any]) -> str:
+    """One line for a Metrics.as_dict(): a max only where pixels were compared."""
+    if not m["pixels"]:
+        return "no pixels compared"
+    return (f"max {m['max_all']:.3f}/255 (R {m['max'][0]:.3f} G {m['max'][1]:.3f} B {m['max'][2]:.3f}), "
+            f"rmse {max(m['rmse']):.3f}, p99 {max(m['p99']):.3f} on {m['pixels']} px")
+
+
+def opacity(material: SourceMaterial) -> str:
+    """How the engine draws ``material`` (spec §1.1): "blend" ($translucent, or $additive, whose
+    output is added: compared as the premultiplied colour it adds), "alpha_test" ($alphatest:
+    drawn where alpha >= $alphatestreference), else "opaque" (alpha 1)."""
+    if material.translucent or getattr(material, "additive", False):
+        return "blend"
+    return "alpha_test" if material.alpha_test else "opaque"
+
+
+def expected_premultiplied(rgb: np.ndarray, alpha: np.ndarray, mode: str,
+                           reference: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """(the render's expected premultiplied colour, pixels whose opacity is decided) for an
+    opacity ``mode`` (:func:`opacity`); an alpha-tested pixel within 1e-4 of the reference could
+    go either way in float32 and is left out, like a silhouette."""
+    rgb = np.clip(rgb, 0.0, 1.0)
+    decided = np.ones(alpha.shape, dtype=bool)
+    if mode == "opaque":
+        return rgb, decided
+    if mode == "alpha_test":
+        drawn = alpha >= reference
+        return rgb * drawn[..., None], np.abs(alpha - reference) > 1e-4
+    return rgb * alpha[..., None], decided
+
+
+def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr: str | Path,
+                  material: SourceMaterial | None = None) -> Metrics:
     """Metrics of a render (its G-buffer EXR + scene file) against a reference EXR written by
-    ``source-phong reference`` (docs/formats.md §4: Reference.RGBA, straight alpha)."""
+    ``source-phong reference`` (docs/formats.md §4: Reference.RGBA, straight alpha). With
+    ``material``, its opacity is the engine's (:func:`opacity`); without, the reference's alpha
+    blends."""
     from ..core.scene import read_exr, read_gbuffer, read_scene
 
     scene = read_scene(scene_json)
@@ -97,9 +138,12 @@ def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr:
         alpha = ref["Reference.A"].astype(np.float64)
     except KeyError as exc:
         raise ValueError(f"{reference_exr}: no channel {exc} (expected Reference.R/G/B/A)") from None
-    premultiplied = np.clip(rgb, 0.0, 1.0) * alpha[..., None]  # the render's beauty is premultiplied
+    mode = opacity(material) if material is not None else "blend"
+    reference = float(getattr(material, "alpha_test_reference", 0.5)) if material is not None else 0.5
+    # the render's beauty is premultiplied (transparent film)
+    premultiplied, decided = expected_premultiplied(rgb, alpha, mode, reference)
     coverage = gbuffer.coverage if gbuffer.coverage is not None else beauty[..., 3]
-    return metrics(beauty[..., :3], premultiplied, interior(coverage))
+    return metrics(beauty[..., :3], premultiplied, interior(coverage) & decided)
 
 
 def compare_render(
@@ -117,7 +161,7 @@ def compare_render(
     render_exr = Path(render_exr)
     ref = Path(reference_exr) if reference_exr else render_exr.with_name(render_exr.stem + ".ref.exr")
     reference(material.path, scene_json, render_exr, ref, material=material, textures=textures)
-    return compare_files(render_exr, scene_json, ref)
+    return compare_files(render_exr, scene_json, ref, material)
 
 
 def worst_of(results: Sequence[Metrics]) -> float:

@@ -3,10 +3,14 @@
 Blender renders with comparison settings (blender_headless.md: pixel-centre samples, Standard
 view, no dither, transparent film) into a multi-part EXR. OUT.exr holds the channels of that
 render the model needs, under Blender's own names, written by ``core.scene.write_exr``:
-``ViewLayer.Combined.RGBA`` (beauty, linear, premultiplied) and the node group's AOVs as hi/lo
-pairs (EEVEE stores AOVs as half floats: v = hi + lo/256), with coverage in the third channel of
-the UV's hi AOV. OUT.json is the scene file of docs/formats.md (``core.scene.write_scene``):
-camera, lights in engine units, ambient cube, material, profile and ``gbuffer.layers`` naming
+``ViewLayer.Combined.RGBA`` (beauty, linear, premultiplied) and AOVs as hi/lo pairs (EEVEE
+stores AOVs as half floats: v = hi + lo/256): world position, UV, and the interpolated
+per-vertex frame (vertex normal, tangent, the engine's binormal sign; spec §2.1), read from the
+mesh's corner attributes (scenes.write_vertex_frame) — never the node group's own shading
+normal, so the model applies the normal map itself and a wrong group normal shows. Coverage
+rides in the third channel of the UV's hi AOV, the binormal sign in that of its lo AOV.
+OUT.json is the scene file of docs/formats.md (``core.scene.write_scene``): camera, lights in
+engine units, ambient cube, material, profile and ``gbuffer.layers`` naming
 those channels (``RENDER_LAYOUT``), so ``source-phong reference MATERIAL.vmt --scene OUT.json
 --gbuffer OUT.exr --out REF.exr`` evaluates the model on exactly the same samples.
 """
@@ -34,10 +38,15 @@ _VL = "ViewLayer"
 RENDER_LAYOUT: Mapping[str, ChannelSpec] = MappingProxyType({
     "beauty": ChannelSpec.plain(f"{_VL}.Combined", "RGBA"),
     "position": ChannelSpec.pair(f"{_VL}.sp_pos_hi", f"{_VL}.sp_pos_lo", "RGB"),
-    "normal": ChannelSpec.pair(f"{_VL}.sp_nrm_hi", f"{_VL}.sp_nrm_lo", "RGB"),
     "uv": ChannelSpec.pair(f"{_VL}.sp_uv_hi", f"{_VL}.sp_uv_lo", "RG"),
-    "coverage": ChannelSpec.plain(f"{_VL}.sp_uv_hi", "B"),  # 1 where the mesh was hit (material.py)
+    "coverage": ChannelSpec.plain(f"{_VL}.sp_uv_hi", "B"),  # 1 where the mesh was hit
+    "vertex_normal": ChannelSpec.pair(f"{_VL}.sp_vnrm_hi", f"{_VL}.sp_vnrm_lo", "RGB"),
+    "tangent": ChannelSpec.pair(f"{_VL}.sp_tan_hi", f"{_VL}.sp_tan_lo", "RGB"),
+    "binormal_sign": ChannelSpec.plain(f"{_VL}.sp_uv_lo", "B"),  # +-1, exact in half float
 })
+# the colour AOVs of RENDER_LAYOUT: 8 (EEVEE hung on 10 Value AOVs, blender_headless.md)
+FRAME_AOVS = ("sp_pos_hi", "sp_pos_lo", "sp_uv_hi", "sp_uv_lo", "sp_vnrm_hi", "sp_vnrm_lo", "sp_tan_hi", "sp_tan_lo")
+HI_STEP = 1.0 / 256.0  # hi = snap(v, 1/256), lo = (v - hi) * 256 (core.scene.split_hilo)
 ENGINES = {"cycles": "CYCLES", "eevee": None}
 
 
@@ -107,7 +116,7 @@ def render_material(
     fitted BSDF lobe lit by the scene's Blender lights and world; approximate by design)."""
     import bpy
 
-    from ..blender.nodes import GBUFFER_AOVS, build_material
+    from ..blender.nodes import build_material
 
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: expected cycles or eevee")
@@ -118,17 +127,18 @@ def render_material(
     canon = build_scene(scene_name, scene, n_lights=n_lights)
     if mode == "source":
         # configure() renders Cycles on the CPU, whose Linear filtering is the exact bilinear
-        mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, gbuffer=True,
-                             uber=uber, engine=engine)
+        mat = build_material(material, textures, lights=canon.lights, ambient=canon.ambient, uber=uber,
+                             engine=engine)
     elif mode == "blender":
         from ..blender.nodes.blender_lit import build_blender_lit
 
-        mat = build_blender_lit(material, textures, engine=engine, gbuffer=True)
+        mat = build_blender_lit(material, textures, engine=engine)
     else:
         raise ValueError(f"mode {mode!r}: expected source or blender")
+    add_frame_aovs(mat)
     canon.obj.data.materials.append(mat)
     layer = bpy.context.view_layer
-    for name in GBUFFER_AOVS:
+    for name in FRAME_AOVS:
         aov = layer.aovs.add()
         aov.name = name
         aov.type = "COLOR"
@@ -150,9 +160,46 @@ def render_material(
     json_path = out.with_suffix(".json")
     description = scene_description(canon, material, engine, samples, resolution, mat, out.name)
     write_scene(description, json_path)
-    layers = {"beauty": beauty, "position": gbuffer.position, "normal": gbuffer.normal, "uv": gbuffer.uv,
-              "coverage": gbuffer.coverage[..., None]}
+    layers = {"beauty": beauty, "position": gbuffer.position, "uv": gbuffer.uv,
+              "coverage": gbuffer.coverage[..., None], "vertex_normal": gbuffer.vertex_normal,
+              "tangent": gbuffer.tangent, "binormal_sign": gbuffer.binormal_sign[..., None]}
     return RenderResult(out, json_path, layers, description, mat.get("source_phong_group", ""), gbuffer, seconds)
+
+
+def add_frame_aovs(mat: Any) -> None:
+    """AOV outputs in ``mat`` for RENDER_LAYOUT: world position, mesh UV + coverage, and the
+    interpolated per-vertex frame from the corner attributes of scenes.write_vertex_frame,
+    taken to world space (normals by the inverse transpose), as hi/lo pairs."""
+    from ..blender.nodes.graph import Graph
+    from .scenes import TANGENT_ATTRIBUTE, TANGENT_W_ATTRIBUTE, VERTEX_NORMAL_ATTRIBUTE
+
+    g = Graph(mat.node_tree)
+
+    def attribute(name: str, output: str) -> Any:
+        node = g.node("ShaderNodeAttribute", attribute_type="GEOMETRY")
+        node.attribute_name = name
+        return node.outputs[output]
+
+    def to_world(vec: Any, kind: str) -> Any:
+        node = g.node("ShaderNodeVectorTransform", vector_type=kind, convert_from="OBJECT", convert_to="WORLD")
+        g.feed(node.inputs[0], vec)
+        return node.outputs[0]
+
+    def write(prefix: str, vec: Any, third: tuple[Any, Any] | None = None) -> None:
+        hi = g.vmath("SNAP", vec, (HI_STEP, HI_STEP, HI_STEP))
+        lo = g.vmath("SCALE", g.vmath("SUBTRACT", vec, hi), scale=256.0)
+        for i, (suffix, value) in enumerate((("hi", hi), ("lo", lo))):
+            if third is not None:
+                x, y, _ = g.separate(value)
+                value = g.combine(x, y, third[i])
+            aov = g.node("ShaderNodeOutputAOV")
+            aov.aov_name = f"{prefix}_{suffix}"
+            g.feed(aov.inputs["Color"], value)
+
+    write("sp_pos", g.node("ShaderNodeNewGeometry").outputs["Position"])
+    write("sp_uv", g.node("ShaderNodeUVMap").outputs["UV"], (1.0, attribute(TANGENT_W_ATTRIBUTE, "Fac")))
+    write("sp_vnrm", to_world(attribute(VERTEX_NORMAL_ATTRIBUTE, "Vector"), "NORMAL"))
+    write("sp_tan", to_world(attribute(TANGENT_ATTRIBUTE, "Vector"), "VECTOR"))
 
 
 def read_exr_channels(path: str | Path) -> dict[str, np.ndarray]:
@@ -161,11 +208,13 @@ def read_exr_channels(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def decode_layers(raw: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """A raw render's channels -> {"Beauty", "Position", "Normal", "UV", "Coverage"} (H, W, C)
-    float64 by RENDER_LAYOUT (hi + lo / 256), for callers that render themselves."""
+    """A raw render's channels -> {"Beauty", "Position", "UV", "Coverage", "VertexNormal",
+    "Tangent", "BinormalSign"} (H, W, C) float64 by RENDER_LAYOUT (hi + lo / 256), for callers
+    that render themselves."""
     gbuffer, beauty = gbuffer_from_channels(raw, RENDER_LAYOUT, "render")
-    return {"Beauty": beauty, "Position": gbuffer.position, "Normal": gbuffer.normal, "UV": gbuffer.uv,
-            "Coverage": gbuffer.coverage[..., None]}
+    return {"Beauty": beauty, "Position": gbuffer.position, "UV": gbuffer.uv,
+            "Coverage": gbuffer.coverage[..., None], "VertexNormal": gbuffer.vertex_normal,
+            "Tangent": gbuffer.tangent, "BinormalSign": gbuffer.binormal_sign[..., None]}
 
 
 def describe_scene(canon: Any, material: SourceMaterial, engine: str, samples: int, resolution: int,

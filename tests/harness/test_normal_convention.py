@@ -29,6 +29,7 @@ def random_normal_map(seed: int = 1, n: int = 8) -> np.ndarray:
 @pytest.mark.render
 def test_render_normal_is_the_engine_normal_with_the_d3d_binormal(empty_scene, tmp_path):
     from source_phong_addon.core.scene import read_gbuffer, read_scene
+    from source_phong_addon.harness.compare import interior, metrics
     from source_phong_addon.harness.render import render_material
 
     bump = random_normal_map()
@@ -37,16 +38,20 @@ def test_render_normal_is_the_engine_normal_with_the_d3d_binormal(empty_scene, t
     tex = {"bump": Texture("t/b", "bump", "raw", bump[None].astype(np.float32), source_file="t/b")}
     result = render_material(m, tex, scene_name="plane", engine="cycles", resolution=48, out=tmp_path / "r.exr")
     scene = read_scene(result.json)
-    gb, _ = read_gbuffer(result.exr, scene.gbuffer)
+    gb, beauty = read_gbuffer(result.exr, scene.gbuffer)
     covered = gb.coverage > 0.5
     assert covered.sum() > 500
+    # the G-buffer holds the mesh's interpolated frame, not the group's shading normal
+    assert gb.normal is None
+    assert np.abs(gb.vertex_normal[covered] - [0.0, 0.0, 1.0]).max() < 1e-6
+    assert np.abs(gb.tangent[covered] - [1.0, 0.0, 0.0]).max() < 1e-6
+    assert np.abs(gb.binormal_sign[covered] + 1.0).max() < 1e-6  # a constant, interpolated in float32
 
-    def engine_normal(w: float) -> np.ndarray:
-        frame = GBuffer(position=gb.position, uv=gb.uv,
-                        vertex_normal=np.broadcast_to([0.0, 0.0, 1.0], gb.position.shape).copy(),
-                        tangent=np.broadcast_to([1.0, 0.0, 0.0], gb.position.shape).copy(),
+    def model(w: float) -> np.ndarray:
+        frame = GBuffer(position=gb.position, uv=gb.uv, vertex_normal=gb.vertex_normal, tangent=gb.tangent,
                         binormal_sign=np.full(covered.shape, w), coverage=gb.coverage)
-        return evaluate(m, tex, frame, scene.camera.position, scene.lights, scene.ambient_cube).normal
+        return evaluate(m, tex, frame, scene.camera.position, scene.lights, scene.ambient_cube).rgb
 
-    assert np.abs(engine_normal(-1.0) - gb.normal)[covered].max() < 1e-4
-    assert np.abs(engine_normal(+1.0) - gb.normal)[covered].max() > 0.3  # the test can tell them apart
+    mask = interior(gb.coverage)
+    assert metrics(beauty, model(-1.0), mask).max_all <= 2.0  # the group's normal is the engine's
+    assert metrics(beauty, model(+1.0), mask).max_all > 10.0  # the test can tell the signs apart

@@ -101,7 +101,12 @@ def test_exr_and_json_are_the_scene_and_gbuffer_formats(empty_scene, tmp_path):
     assert np.array_equal(gb.position, result.gbuffer.position) and np.array_equal(beauty, result.layers["beauty"])
     assert "ViewLayer.Combined.A" in read_exr(result.exr)
     cov = gb.coverage > 0.5
-    assert np.allclose(np.linalg.norm(gb.normal[cov], axis=-1), 1.0, atol=1e-4)
+    # the interpolated per-vertex frame, not renormalised: a little shorter than 1 inside each facet
+    assert gb.normal is None
+    n_len = np.linalg.norm(gb.vertex_normal[cov], axis=-1)
+    assert n_len.max() <= 1.0 + 1e-6 and n_len.min() > 0.99
+    assert np.abs(np.sum(gb.vertex_normal * gb.tangent, axis=-1)[cov]).max() < 0.05  # S is across N
+    assert set(np.unique(np.round(gb.binormal_sign[cov]))) <= {-1.0, 1.0}
     # positions lie on the faceted unit sphere (the hi/lo split keeps them exact)
     radius = np.linalg.norm(gb.position[cov], axis=-1)
     assert radius.max() <= 1.0 + 1e-5 and radius.min() > 0.997  # facets of the 64 x 32 sphere
