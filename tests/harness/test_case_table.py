@@ -1,0 +1,150 @@
+"""The case table: each SourceMaterial field (and profile) rendered by the Source-exact group and
+compared with the engine model on the render's own per-vertex frame (docs/formats.md §3).
+
+Every case renders a textured material (base with a varying alpha, bump with a varying mask:
+test_render.textured_material) with one field changed, in Cycles (and EEVEE, slow), and must be
+within 2/255 of the model (sRGB 8-bit, non-silhouette pixels; untextured Cycles 0.01/255). Each
+case also carries a known-wrong variant — the model evaluated with the field left at the base
+value — that must be *over* the bound on the same G-buffer: the case can fail, and a mismatch
+names the field. The default run is a quick subset; ``-m slow`` runs the whole table and EEVEE.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from source_phong_addon.core.params import Exponent, Rim, SelfIllum, SourceMaterial
+
+from .test_render import textured_material
+
+BOUND = 2.0  # 8-bit sRGB levels (compare.BOUND)
+UNTEXTURED_CYCLES_BOUND = 0.01  # float32 arithmetic only: no texel filtering in the way
+
+
+def _with_alpha(tex: dict, alpha: np.ndarray | None = None) -> dict:
+    """The base texture with a varying alpha (a ramp across u), for the alpha-driven fields."""
+    base = tex["base"]
+    px = base.pixels.copy()
+    n = px.shape[2]
+    px[..., 3] = np.linspace(0.1, 0.9, n, dtype=np.float32)[None, None, :] if alpha is None else alpha
+    return {**tex, "base": dataclasses.replace(base, pixels=px)}
+
+
+Change = Callable[[SourceMaterial], SourceMaterial]
+
+
+def _set(**fields: Any) -> Change:
+    return lambda m: dataclasses.replace(m, **fields)
+
+
+# field name -> (change applied to the base material, textures change or None, quick?)
+CASES: dict[str, tuple[Change, Callable[[dict], dict] | None, bool]] = {
+    "exponent": (_set(exponent=Exponent("constant", 60.0)), None, True),
+    "boost": (_set(boost=5.0), None, False),
+    "fresnel_ranges": (_set(fresnel_ranges=(1.0, 0.5, 0.0)), None, True),
+    "tint (albedo tint)": (_set(tint=None), None, False),
+    "basemap_alpha_phong_mask": (_set(basemap_alpha_phong_mask=True), _with_alpha, False),
+    "half_lambert": (_set(half_lambert=False), None, True),
+    "luminance_phong_mask": (_set(luminance_phong_mask=1.0), None, False),
+    "rim": (_set(rim=Rim(True, 1.0, 8.0, 0.0)), None, False),
+    "blend_tint_by_base_alpha": (_set(blend_tint_by_base_alpha=True, color=(0.2, 0.9, 0.4)), _with_alpha, False),
+    "color": (_set(color=(0.5, 1.0, 0.7)), None, False),
+    "selfillum": (_set(selfillum=SelfIllum(tint=(1.0, 0.5, 0.25))), _with_alpha, True),
+    "fastpath": (_set(fastpath=True, exponent=Exponent("fastpath", 10.0)), None, False),
+    "phong": (_set(phong=False), None, False),
+    "alpha + translucent": (_set(alpha=0.5, translucent=True), None, False),
+    "alpha_test": (_set(alpha_test=True), _with_alpha, False),
+    "profile rd": (_set(profile="rd", half_lambert=False, luminance_phong_mask=1.0), None, False),
+}
+
+
+# Engine rules the Source-exact group did not yet follow when this table was written (fixed in
+# parallel in blender/nodes): strict, so each one fails loudly once the group follows the rule.
+NOT_YET = {
+    "half_lambert": "plain Lambert when half_lambert is off (spec §0, the plain VertexLitGeneric path)",
+    "profile rd": "the rd profile's half_lambert off and luminance Phong mask (spec §6)",
+    "luminance_phong_mask": "the luminance Phong mask of later branches (spec §6)",
+    "selfillum": "self-illumination by base alpha and $selfillumtint (spec §2.9)",
+    "fastpath": "the interpolated vertex normal as given, not renormalised (spec §2.1; the group "
+                "uses Blender's renormalised normal without a bump map)",
+    "alpha + translucent": "output alpha = base alpha x $alpha on translucent materials (spec §1.1)",
+    "alpha_test": "alpha test against $alphatestreference, drawn opaque where it passes (spec §1.1)",
+}
+
+
+def _params(quick_only: bool) -> list:
+    out = []
+    for name, (_, _, quick) in CASES.items():
+        marks = [] if quick or not quick_only else [pytest.mark.slow]
+        if name in NOT_YET:
+            marks.append(pytest.mark.xfail(strict=True, reason=f"group does not yet follow: {NOT_YET[name]}"))
+        out.append(pytest.param(name, marks=marks, id=name.replace(" ", "_")))
+    return out
+
+
+def _render_and_model(material: SourceMaterial, textures: dict, engine: str, out) -> tuple[Any, Any, Any]:
+    """(metrics against the model, the render's G-buffer, scene) for one render."""
+    from source_phong_addon.core.scene import read_gbuffer, read_scene
+    from source_phong_addon.harness.compare import compare_render
+    from source_phong_addon.harness.render import render_material
+
+    result = render_material(material, textures, scene_name="sphere", engine=engine, resolution=32, out=out)
+    metrics = compare_render(material, textures, result.exr, result.json)
+    scene = read_scene(result.json)
+    gb, beauty = read_gbuffer(result.exr, scene.gbuffer)
+    return metrics, (gb, beauty), scene
+
+
+def _wrong_metrics(wrong: SourceMaterial, textures: dict, gb: Any, beauty: Any, scene: Any) -> float:
+    """The error of the model evaluated with the wrong material on the same G-buffer."""
+    from source_phong_addon.core.model import evaluate
+    from source_phong_addon.harness.compare import expected_premultiplied, interior, metrics, opacity
+
+    res = evaluate(wrong, textures, gb, scene.camera.position, scene.lights, scene.ambient_cube)
+    expected, decided = expected_premultiplied(np.asarray(res.rgb), np.asarray(res.alpha), opacity(wrong),
+                                               float(getattr(wrong, "alpha_test_reference", 0.5)))
+    return metrics(beauty[..., :3], expected, interior(gb.coverage) & decided).max_all
+
+
+def _case(name: str, engine: str, tmp_path) -> None:
+    base, tex = textured_material()
+    change, tex_change, _ = CASES[name]
+    textures = tex_change(tex) if tex_change else tex
+    material = change(base)
+    metrics, (gb, beauty), scene = _render_and_model(material, textures, engine, tmp_path / "r.exr")
+    assert metrics.pixels > 100, f"{name}: {metrics.summary()}"
+    assert metrics.passes(BOUND), f"{name} [{engine}]: render vs model {metrics.summary()}"
+    # the known-wrong variant: the model without the field's change, on the same samples
+    wrong = _wrong_metrics(base, textures, gb, beauty, scene)
+    assert wrong > BOUND, f"{name} [{engine}]: the field changes nothing measurable ({wrong:.3f}/255)"
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("name", _params(quick_only=True))
+def test_case_table_cycles(empty_scene, tmp_path, name):
+    _case(name, "cycles", tmp_path)
+
+
+@pytest.mark.render
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _params(quick_only=False))
+def test_case_table_eevee(empty_scene, tmp_path, name):
+    _case(name, "eevee", tmp_path)
+
+
+@pytest.mark.render
+@pytest.mark.xfail(strict=True, reason="group does not yet follow: the interpolated vertex normal as given, "
+                   "not renormalised (spec §2.1): 0.56/255 on the 64 x 32 sphere")
+def test_untextured_cycles_is_float_exact(empty_scene, tmp_path):
+    """No textures: only float32 arithmetic separates group and model (0.01/255)."""
+    base, _ = textured_material()
+    material = dataclasses.replace(base, textures={})
+    metrics, (gb, beauty), scene = _render_and_model(material, {}, "cycles", tmp_path / "r.exr")
+    assert metrics.pixels > 100 and metrics.max_all <= UNTEXTURED_CYCLES_BOUND, metrics.summary()
+    wrong = _wrong_metrics(dataclasses.replace(material, boost=2.5), {}, gb, beauty, scene)
+    assert wrong > UNTEXTURED_CYCLES_BOUND
