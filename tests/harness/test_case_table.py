@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,31 +37,103 @@ def _with_alpha(tex: dict, alpha: np.ndarray | None = None) -> dict:
 
 
 Change = Callable[[SourceMaterial], SourceMaterial]
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_vmts" / "materials" / "models" / "sample"
 
 
 def _set(**fields: Any) -> Change:
     return lambda m: dataclasses.replace(m, **fields)
 
 
-# field name -> (change applied to the base material, textures change or None, quick?)
-CASES: dict[str, tuple[Change, Callable[[dict], dict] | None, bool]] = {
-    "exponent": (_set(exponent=Exponent("constant", 60.0)), None, True),
-    "boost": (_set(boost=5.0), None, False),
-    "fresnel_ranges": (_set(fresnel_ranges=(1.0, 0.5, 0.0)), None, True),
-    "tint (albedo tint)": (_set(tint=None), None, False),
-    "basemap_alpha_phong_mask": (_set(basemap_alpha_phong_mask=True), _with_alpha, False),
-    "half_lambert": (_set(half_lambert=False), None, True),
-    "luminance_phong_mask": (_set(luminance_phong_mask=1.0), None, False),
-    "rim": (_set(rim=Rim(True, 1.0, 8.0, 0.0)), None, False),
-    "blend_tint_by_base_alpha": (_set(blend_tint_by_base_alpha=True, color=(0.2, 0.9, 0.4)), _with_alpha, False),
-    "color": (_set(color=(0.5, 1.0, 0.7)), None, False),
-    "selfillum": (_set(selfillum=SelfIllum(tint=(1.0, 0.5, 0.25))), _with_alpha, True),
-    "fastpath": (_set(fastpath=True, exponent=Exponent("fastpath", 10.0)), None, False),
-    "phong": (_set(phong=False), None, False),
-    "alpha + translucent": (_set(alpha=0.5, translucent=True), None, False),
-    "alpha_test": (_set(alpha_test=True), _with_alpha, False),
-    "profile rd": (_set(profile="rd", half_lambert=False, luminance_phong_mask=1.0), None, False),
+def _env(**fields: Any) -> Change:
+    return lambda m: dataclasses.replace(m, envmap=dataclasses.replace(m.envmap, **fields))
+
+
+def _rim(**fields: Any) -> Change:
+    return lambda m: dataclasses.replace(m, rim=dataclasses.replace(m.rim, **fields))
+
+
+def _without(role: str) -> Change:
+    return lambda m: dataclasses.replace(m, textures={r: t for r, t in m.textures.items() if r != role})
+
+
+def _sample(name: str) -> Callable[[], tuple[SourceMaterial, dict]]:
+    def load() -> tuple[SourceMaterial, dict]:
+        from source_phong_addon.core.ingest import load as ingest
+
+        m, tex, _ = ingest(SAMPLES / f"{name}.vmt")
+        return m, dict(tex)
+
+    return load
+
+
+# A case: (the base material, the change that makes the rendered material, a textures change,
+# quick?). The render is change(base); the known-wrong variant is the model on the base: the
+# field left out. A sample whose feature is the case starts from the sample without it
+# (``_without``) and the change is the inverse.
+Case = tuple[Callable[[], tuple[SourceMaterial, dict]], Change, Callable[[dict], dict] | None, bool]
+
+
+def _add_back(role: str, name: str) -> Change:
+    def change(m: SourceMaterial) -> SourceMaterial:
+        full, _ = _sample(name)()
+        return dataclasses.replace(m, textures={**m.textures, role: full.textures[role]})
+
+    return change
+
+
+def _drop(role: str, name: str) -> Callable[[], tuple[SourceMaterial, dict]]:
+    def load() -> tuple[SourceMaterial, dict]:
+        m, tex = _sample(name)()
+        return _without(role)(m), tex
+
+    return load
+
+
+CASES: dict[str, Case] = {
+    "exponent": (textured_material, _set(exponent=Exponent("constant", 60.0)), None, True),
+    "boost": (textured_material, _set(boost=5.0), None, False),
+    "fresnel_ranges": (textured_material, _set(fresnel_ranges=(1.0, 0.5, 0.0)), None, True),
+    "tint (albedo tint)": (textured_material, _set(tint=None), None, False),
+    "basemap_alpha_phong_mask": (textured_material, _set(basemap_alpha_phong_mask=True), _with_alpha, False),
+    "half_lambert": (textured_material, _set(half_lambert=False), None, True),
+    "luminance_phong_mask": (textured_material, _set(luminance_phong_mask=1.0), None, False),
+    "rim": (textured_material, _set(rim=Rim(True, 1.0, 8.0, 0.0)), None, False),
+    "blend_tint_by_base_alpha": (textured_material, _set(blend_tint_by_base_alpha=True, color=(0.2, 0.9, 0.4)),
+                                 _with_alpha, False),
+    "blend_tint_color_over_base": (textured_material, _set(blend_tint_color_over_base=0.7, color=(0.2, 0.9, 0.4)),
+                                   None, False),
+    "color": (textured_material, _set(color=(0.5, 1.0, 0.7)), None, False),
+    "selfillum": (textured_material, _set(selfillum=SelfIllum(tint=(1.0, 0.5, 0.25))), _with_alpha, True),
+    "fastpath": (textured_material, _set(fastpath=True, exponent=Exponent("fastpath", 10.0)), None, False),
+    "phong": (textured_material, _set(phong=False), None, False),
+    "alpha + translucent": (textured_material, _set(alpha=0.5, translucent=True), None, False),
+    "alpha_test": (textured_material, _set(alpha_test=True), _with_alpha, False),
+    "profile rd": (textured_material, _set(profile="rd", half_lambert=False, luminance_phong_mask=1.0), None, False),
+    "envmap.tint": (_sample("envmap"), _env(tint=(1.0, 0.2, 0.2)), None, False),
+    "envmap.fresnel": (_sample("envmap"), _env(fresnel=0.0), None, False),
+    "envmap.normalmap_alpha_mask": (_sample("envmap"), _env(normalmap_alpha_mask=False), None, False),
+    "invert_phong_mask": (_sample("envmap"), _set(invert_phong_mask=True), None, False),
+    "exponent (texture) + albedo tint": (_sample("exponent_texture_albedo_rim"),
+                                         _set(exponent=Exponent("constant", 30.0), tint=(1.0, 1.0, 1.0)), None,
+                                         False),
+    "rim.mask": (_sample("exponent_texture_albedo_rim"), _rim(mask=0.0), None, False),
+    "lightwarp texture": (_drop("lightwarp", "lightwarp"), _add_back("lightwarp", "lightwarp"), None, True),
+    "phongwarp texture": (_drop("phongwarp", "phongwarp"), _add_back("phongwarp", "phongwarp"), None, False),
+    "bump texture": (_drop("bump", "lightwarp"), _add_back("bump", "lightwarp"), None, False),
 }
+
+# Fields agreed for SourceMaterial that are not in this checkout's params.py yet: their cases
+# run once they exist (the change sets the field away from its default).
+PENDING_FIELDS = {
+    "additive": (_set(additive=True), None),
+    "alpha_test_reference": (_set(alpha_test=True, alpha_test_reference=0.3), _with_alpha),
+    "nocull": (_set(nocull=True, translucent=True, alpha=0.5), None),
+    "vertex_alpha": (_set(vertex_alpha=True, translucent=True), None),
+}
+_FIELDS = {f.name for f in dataclasses.fields(SourceMaterial)}
+for _name, (_change, _tex) in PENDING_FIELDS.items():
+    if _name in _FIELDS:
+        CASES[_name] = (textured_material, _change, _tex, False)
 
 
 # Engine rules the Source-exact group did not yet follow when this table was written (fixed in
@@ -79,7 +152,7 @@ NOT_YET = {
 
 def _params(quick_only: bool) -> list:
     out = []
-    for name, (_, _, quick) in CASES.items():
+    for name, (_, _, _, quick) in CASES.items():
         marks = [] if quick or not quick_only else [pytest.mark.slow]
         if name in NOT_YET:
             marks.append(pytest.mark.xfail(strict=True, reason=f"group does not yet follow: {NOT_YET[name]}"))
@@ -112,8 +185,8 @@ def _wrong_metrics(wrong: SourceMaterial, textures: dict, gb: Any, beauty: Any, 
 
 
 def _case(name: str, engine: str, tmp_path) -> None:
-    base, tex = textured_material()
-    change, tex_change, _ = CASES[name]
+    make_base, change, tex_change, _ = CASES[name]
+    base, tex = make_base()
     textures = tex_change(tex) if tex_change else tex
     material = change(base)
     metrics, (gb, beauty), scene = _render_and_model(material, textures, engine, tmp_path / "r.exr")
