@@ -7,6 +7,7 @@ tests/harness are marked ``bpy``. A test that renders adds ``@pytest.mark.render
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,18 @@ REPO = Path(__file__).resolve().parents[1]
 FIXTURES = corpus_location.FIXTURES
 SAMPLES = REPO / "sample_vmts"
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
+
+
+def pytest_addoption(parser):
+    parser.addoption("--corpus", default=None, metavar="DIR",
+                     help="the full material corpus (same as SOURCE_PHONG_CORPUS=DIR); tests that need it "
+                          "skip without one")
+
+
+def pytest_configure(config):
+    corpus = config.getoption("--corpus", default=None)
+    if corpus:
+        os.environ[corpus_location.ENV] = str(Path(corpus).resolve())
 
 
 def pytest_collection_modifyitems(config, items):
