@@ -2,6 +2,10 @@
 
 Tests under tests/core are marked ``core`` automatically; tests under tests/blender and
 tests/harness are marked ``bpy``. A test that renders adds ``@pytest.mark.render``.
+
+Real materials: ``fixture_corpus`` (shipped, tests/fixtures/SOURCES.md), ``corpus`` (the full
+corpus: ``--corpus DIR``, SOURCE_PHONG_CORPUS or ../shared/corpus/vmt; skips without one) and
+``any_corpus`` (the full one where present, else the shipped subset).
 """
 
 from __future__ import annotations
