@@ -117,6 +117,8 @@ def render_material(
     import bpy
 
     from ..blender.nodes import build_material
+    from ..blender.nodes.material import new_material
+    from .compare import opacity
 
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: expected cycles or eevee")
@@ -153,6 +155,21 @@ def render_material(
         bpy.ops.render.render(write_still=True)
         seconds["render"] = time.perf_counter() - t1
         raw = read_exr(Path(tmp) / "raw.exr")
+        if opacity(material) != "opaque":
+            # A surface that is not opaque writes no AOVs where it is (partly) transparent: EEVEE
+            # writes none for blended surfaces, Cycles none below its pass alpha threshold. The
+            # G-buffer does not depend on the shading, so it comes from a second render of the
+            # same mesh, camera and pixel centres with an opaque material that writes only AOVs.
+            gbuffer_mat, g = new_material("Source Phong G-buffer")
+            g.links.new(g.node("ShaderNodeEmission").outputs[0], g.node("ShaderNodeOutputMaterial").inputs["Surface"])
+            add_frame_aovs(gbuffer_mat)
+            canon.obj.data.materials[0] = gbuffer_mat
+            bpy.ops.render.render(write_still=True)
+            opaque = read_exr(Path(tmp) / "raw.exr")
+            canon.obj.data.materials[0] = mat
+            beauty_names = {*RENDER_LAYOUT["beauty"].channels}
+            raw = {**{k: v for k, v in opaque.items() if k not in beauty_names},
+                   **{k: raw[k] for k in beauty_names if k in raw}}
     channels = {name: raw[name] for spec in RENDER_LAYOUT.values() for name in (*spec.channels, *spec.hi, *spec.lo)
                 if name in raw}
     gbuffer, beauty = gbuffer_from_channels(channels, RENDER_LAYOUT, f"{engine} render")
