@@ -89,6 +89,40 @@ def _drop(role: str, name: str) -> Callable[[], tuple[SourceMaterial, dict]]:
     return load
 
 
+FACTOR_VMT = """VertexLitGeneric
+{
+    $basetexture models/sample/base_checker
+    $bumpmap models/sample/normal_bumps
+    $phong 1
+    $phongexponenttexture models/sample/exponent
+    $phongexponentfactor 8
+    $phongboost 2
+    $phongfresnelranges "[0.2 0.6 1]"
+}
+"""
+
+
+def _profile_vmt(profile: str) -> Callable[[], tuple[SourceMaterial, dict]]:
+    """A VMT with $phongexponentfactor, resolved under ``profile`` (MP honours the factor, SP
+    has no such parameter, spec §2.5), its textures from the samples."""
+    def load() -> tuple[SourceMaterial, dict]:
+        import tempfile
+
+        from source_phong_addon.core.ingest import load as ingest
+
+        folder = Path(tempfile.mkdtemp()) / "materials" / "models" / "case"
+        folder.mkdir(parents=True)
+        (folder / "factor.vmt").write_text(FACTOR_VMT)
+        m, tex, _ = ingest(folder / "factor.vmt", roots=[SAMPLES.parents[2]], profile=profile)
+        return m, dict(tex)
+
+    return load
+
+
+def _resolved_as(profile: str) -> Change:
+    return lambda m: _profile_vmt(profile)()[0]
+
+
 CASES: dict[str, Case] = {
     "exponent": (textured_material, _set(exponent=Exponent("constant", 60.0)), None, True),
     "boost": (textured_material, _set(boost=5.0), None, False),
@@ -108,6 +142,7 @@ CASES: dict[str, Case] = {
     "phong": (textured_material, _set(phong=False), None, False),
     "alpha + translucent": (textured_material, _set(alpha=0.5, translucent=True), None, False),
     "alpha_test": (textured_material, _set(alpha_test=True), _with_alpha, False),
+    "profile sdk2013-sp ($phongexponentfactor)": (_profile_vmt("sdk2013-mp"), _resolved_as("sdk2013-sp"), None, False),
     "profile rd": (textured_material, _set(profile="rd", half_lambert=False, luminance_phong_mask=1.0), None, False),
     "envmap.tint": (_sample("envmap"), _env(tint=(1.0, 0.2, 0.2)), None, False),
     "envmap.fresnel": (_sample("envmap"), _env(fresnel=0.0), None, False),
