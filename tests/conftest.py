@@ -20,7 +20,7 @@ import pytest
 from source_phong_addon.harness import corpus as corpus_location
 
 REPO = Path(__file__).resolve().parents[1]
-FIXTURES = corpus_location.FIXTURES
+FIXTURES = REPO / "tests" / "fixtures" / "corpus"  # shipped: tests/fixtures/SOURCES.md
 SAMPLES = REPO / "sample_vmts"
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
 
@@ -50,7 +50,7 @@ def pytest_collection_modifyitems(config, items):
 def corpus() -> Path:
     """The full material corpus (optional: SOURCE_PHONG_CORPUS or ../shared/corpus/vmt); tests
     that need all of it skip where it is absent."""
-    root = corpus_location.corpus_root()
+    root = corpus_location.corpus_root(REPO)
     if root is None:
         pytest.skip(corpus_location.missing_reason())
     return root
@@ -67,7 +67,7 @@ def fixture_corpus() -> Path:
 def any_corpus() -> Path:
     """The full corpus where present, else the shipped subset: for tests that hold for every
     real material (read, resolve, evaluate) and assert no count."""
-    return corpus_location.corpus_root() or FIXTURES
+    return corpus_location.corpus_root(REPO) or FIXTURES
 
 
 @pytest.fixture(scope="session")

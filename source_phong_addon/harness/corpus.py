@@ -3,7 +3,8 @@
 The corpus is a tree ``<owner>__<repo>/<path in that repository>`` of VMT/VTF files from public
 game projects. It is not part of the repository: ``SOURCE_PHONG_CORPUS=DIR`` names it, else a
 ``shared/corpus/vmt`` folder beside the repository is used when there is one. The repository
-itself carries a small, redistributable subset with the same layout (``tests/fixtures/corpus``).
+itself carries a small, redistributable subset with the same layout (``tests/fixtures/corpus``,
+which the tests locate from their own folder).
 """
 
 from __future__ import annotations
@@ -13,12 +14,11 @@ from pathlib import Path
 
 ENV = "SOURCE_PHONG_CORPUS"
 REPO = Path(__file__).resolve().parents[2]
-BESIDE_REPO = REPO.parent / "shared" / "corpus" / "vmt"
-FIXTURES = REPO / "tests" / "fixtures" / "corpus"
 
 
-def corpus_root() -> Path | None:
-    """The full corpus folder, or None where there is none.
+def corpus_root(repo: Path | None = None) -> Path | None:
+    """The full corpus folder, or None where there is none: SOURCE_PHONG_CORPUS, else
+    ``shared/corpus/vmt`` beside ``repo`` (default: the checkout this package is in).
 
     An explicitly named folder that does not exist is an error (a typo must not silently skip
     every corpus test); an empty variable means "no corpus"."""
@@ -30,7 +30,8 @@ def corpus_root() -> Path | None:
         if not path.is_dir():
             raise FileNotFoundError(f"{ENV}={named}: no such folder")
         return path
-    return BESIDE_REPO if BESIDE_REPO.is_dir() else None
+    beside = (repo or REPO).resolve().parent / "shared" / "corpus" / "vmt"
+    return beside if beside.is_dir() else None
 
 
 def missing_reason() -> str:

@@ -50,7 +50,7 @@ def case_root(case: str) -> Path | None:
     """The folder holding ``case``: the shipped fixtures, else the full corpus where present."""
     from source_phong_addon.harness.corpus import corpus_root
 
-    for root in (FIXTURES, corpus_root()):
+    for root in (FIXTURES, corpus_root(HERE.parents[1])):
         if root is not None and (root / case).is_file():
             return root
     return None

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,10 +24,12 @@ from hypothesis import strategies as st
 from sourcepp import vtfpp
 
 from source_phong_addon.core.vtf import VTFError, decode
-from source_phong_addon.harness.corpus import FIXTURES, corpus_root
+from source_phong_addon.harness.corpus import corpus_root
 
 EXAMPLES = int(os.environ.get("SOURCE_PHONG_FUZZ_EXAMPLES", "300"))
-CORPUS = corpus_root()
+REPO = Path(__file__).resolve().parents[2]
+FIXTURES = REPO / "tests" / "fixtures" / "corpus"  # shipped: tests/fixtures/SOURCES.md
+CORPUS = corpus_root(REPO)
 
 SEEDS = [
     "tpan496__Horde/content/materials/models/horde/gonarch/crown.vtf",  # 7.0 DXT1 128x16
