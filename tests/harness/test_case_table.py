@@ -178,8 +178,8 @@ NOT_YET = {
     "profile rd": "the rd profile's half_lambert off and luminance Phong mask (spec §6)",
     "luminance_phong_mask": "the luminance Phong mask of later branches (spec §6)",
     "selfillum": "self-illumination by base alpha and $selfillumtint (spec §2.9)",
-    "fastpath": "the interpolated vertex normal as given, not renormalised (spec §2.1; the group "
-                "uses Blender's renormalised normal without a bump map)",
+    "fastpath": "one rim rule on FASTPATH (spec §1.2, §2.10): the model adds the rim light, the group "
+                "draws none (with the rim off they agree to 1e-4/255); which follows the engine is open",
     "alpha + translucent": "output alpha = base alpha x $alpha on translucent materials (spec §1.1)",
     "alpha_test": "alpha test against $alphatestreference, drawn opaque where it passes (spec §1.1)",
 }
@@ -246,8 +246,9 @@ def test_case_table_eevee(empty_scene, tmp_path, name):
 
 
 @pytest.mark.render
-@pytest.mark.xfail(strict=True, reason="group does not yet follow: the interpolated vertex normal as given, "
-                   "not renormalised (spec §2.1): 0.56/255 on the 64 x 32 sphere")
+@pytest.mark.xfail(strict=True, reason="group does not yet follow: the flat normal texel (127, 127, 255) on "
+                   "the skin path without $bumpmap (spec §1.1, §7 step 2): 0.56/255; 7e-5/255 with the "
+                   "vertex normal")
 def test_untextured_cycles_is_float_exact(empty_scene, tmp_path):
     """No textures: only float32 arithmetic separates group and model (0.01/255)."""
     base, _ = textured_material()
