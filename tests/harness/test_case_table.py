@@ -180,8 +180,10 @@ NOT_YET = {
     "selfillum": "self-illumination by base alpha and $selfillumtint (spec §2.9)",
     "fastpath": "one rim rule on FASTPATH (spec §1.2, §2.10): the model adds the rim light, the group "
                 "draws none (with the rim off they agree to 1e-4/255); which follows the engine is open",
-    "alpha + translucent": "output alpha = base alpha x $alpha on translucent materials (spec §1.1)",
-    "alpha_test": "alpha test against $alphatestreference, drawn opaque where it passes (spec §1.1)",
+    "alpha + translucent": "translucency the engine's way (spec §1.1): alpha = base alpha x $alpha, back "
+                           "faces culled unless $nocull (36/255)",
+    "alpha_test": "the alpha test (spec §1.1): the group draws every pixel, the engine only those whose "
+                  "alpha passes $alphatestreference",
 }
 
 
