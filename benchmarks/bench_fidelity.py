@@ -3,14 +3,15 @@ rendered by the Source-exact group in Cycles and EEVEE and compared with the eng
 each render's own G-buffer (the interpolated per-vertex frame, docs/formats.md §3).
 
     .venv-5.0/bin/python benchmarks/bench_fidelity.py [--engine cycles --engine eevee]
-        [--resolution 48] [--limit N] [--corpus DIR] [--json OUT.json]
+        [--resolution 48] [--limit N] [--corpus DIR] [--timeout S] [--json OUT.json]
 
 Prints, per material and engine, the max and p99 error (8-bit sRGB levels, non-silhouette
 pixels, the engine's opacity), the node count of its group (nodes of the group tree, nested
 groups counted through) and, per engine, how many materials are within 2/255, 0.5/255 and
-0.01/255. With ``--eevee-compile`` also the EEVEE shader compile time of each group (first
-render minus a re-render). Each engine runs in its own process under a timeout (EEVEE can hang,
-blender_headless.md). The corpus is ``--corpus``, else SOURCE_PHONG_CORPUS or
+0.01/255. EEVEE shader compile times are benchmarks/bench_nodes.py's (one fresh process per
+measurement; here a re-render of the same scene took as long as the first, so first minus
+re-render measured nothing). Each engine runs in its own process under a timeout (EEVEE can
+hang, blender_headless.md). The corpus is ``--corpus``, else SOURCE_PHONG_CORPUS or
 ../shared/corpus/vmt; without one only the samples are measured.
 """
 
@@ -51,7 +52,7 @@ def node_count(tree) -> int:
     return n
 
 
-def worker(engine: str, resolution: int, paths: list[str], eevee_compile: bool) -> None:
+def worker(engine: str, resolution: int, paths: list[str]) -> None:
     """Render and compare each material; one JSON line per material on stdout."""
     import bpy
 
@@ -74,10 +75,6 @@ def worker(engine: str, resolution: int, paths: list[str], eevee_compile: bool) 
                 group = bpy.data.node_groups.get(result.node_group)
                 row["group"] = result.node_group
                 row["nodes"] = node_count(group) if group is not None else None
-                if eevee_compile and engine == "eevee":
-                    t1 = time.perf_counter()
-                    bpy.ops.render.render(write_still=False)
-                    row["eevee_compile_s"] = row["render_s"] - (time.perf_counter() - t1)
                 metrics = compare_render(m, tex, result.exr, result.json)
                 row.update(pixels=metrics.pixels, max=metrics.max_all, p99=max(metrics.p99))
             except Exception as exc:  # noqa: BLE001 - a benchmark lists a bad material and goes on
@@ -85,9 +82,8 @@ def worker(engine: str, resolution: int, paths: list[str], eevee_compile: bool) 
             print("ROW " + json.dumps(row), flush=True)
 
 
-def run_engine(engine: str, resolution: int, paths: list[Path], eevee_compile: bool, timeout: float) -> list[dict]:
-    cmd = [sys.executable, __file__, "--worker", engine, "--resolution", str(resolution),
-           *(["--eevee-compile"] if eevee_compile else []), "--", *map(str, paths)]
+def run_engine(engine: str, resolution: int, paths: list[Path], timeout: float) -> list[dict]:
+    cmd = [sys.executable, __file__, "--worker", engine, "--resolution", str(resolution), "--", *map(str, paths)]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=REPO)
         out = proc.stdout
@@ -103,14 +99,13 @@ def main() -> None:
     ap.add_argument("--resolution", type=int, default=48)
     ap.add_argument("--limit", type=int, default=None, help="at most this many materials")
     ap.add_argument("--corpus", type=Path, default=None)
-    ap.add_argument("--eevee-compile", action="store_true")
-    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per engine")
+    ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per engine")
     ap.add_argument("--json", type=Path, default=None, help="write every row here")
     ap.add_argument("--worker", choices=("cycles", "eevee"), help=argparse.SUPPRESS)
     ap.add_argument("paths", nargs="*", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        worker(args.worker, args.resolution, args.paths, args.eevee_compile)
+        worker(args.worker, args.resolution, args.paths)
         return
 
     from source_phong_addon.harness.corpus import corpus_root
@@ -121,7 +116,7 @@ def main() -> None:
           f"{args.resolution}px sphere, 1 sample; errors in 8-bit sRGB levels vs the model")
     rows = []
     for engine in args.engine or ("cycles", "eevee"):
-        got = run_engine(engine, args.resolution, paths, args.eevee_compile, args.timeout)
+        got = run_engine(engine, args.resolution, paths, args.timeout)
         rows += got
         print(f"\n== {engine} ==")
         print(f"{'material':60s} {'max':>8s} {'p99':>8s} {'px':>5s} {'nodes':>6s}")
@@ -135,8 +130,7 @@ def main() -> None:
             if not r["pixels"]:
                 print(f"{name:60s} {'no pixels compared':>23s} {r['nodes']!s:>6s}")
                 continue
-            extra = f"  compile {r['eevee_compile_s']:.2f}s" if "eevee_compile_s" in r else ""
-            print(f"{name:60s} {r['max']:8.3f} {r['p99']:8.3f} {r['pixels']:5d} {r['nodes']!s:>6s}{extra}")
+            print(f"{name:60s} {r['max']:8.3f} {r['p99']:8.3f} {r['pixels']:5d} {r['nodes']!s:>6s}")
             measured.append(r)
         counts = ", ".join(f"{sum(r['max'] <= b for r in measured)} within {b:g}/255" for b in BOUNDS)
         print(f"{engine}: {len(measured)} compared: {counts}")
