@@ -2,21 +2,39 @@
 
 Tests under tests/core are marked ``core`` automatically; tests under tests/blender and
 tests/harness are marked ``bpy``. A test that renders adds ``@pytest.mark.render``.
+
+Real materials: ``fixture_corpus`` (shipped, tests/fixtures/SOURCES.md), ``corpus`` (the full
+corpus: ``--corpus DIR``, SOURCE_PHONG_CORPUS or ../shared/corpus/vmt; skips without one) and
+``any_corpus`` (the full one where present, else the shipped subset).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from source_phong_addon.harness import corpus as corpus_location
+
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-CORPUS = SHARED / "corpus" / "vmt"
+FIXTURES = REPO / "tests" / "fixtures" / "corpus"  # shipped: tests/fixtures/SOURCES.md
 SAMPLES = REPO / "sample_vmts"
 HAVE_BPY = importlib.util.find_spec("bpy") is not None
+
+
+def pytest_addoption(parser):
+    parser.addoption("--corpus", default=None, metavar="DIR",
+                     help="the full material corpus (same as SOURCE_PHONG_CORPUS=DIR); tests that need it "
+                          "skip without one")
+
+
+def pytest_configure(config):
+    corpus = config.getoption("--corpus", default=None)
+    if corpus:
+        os.environ[corpus_location.ENV] = str(Path(corpus).resolve())
 
 
 def pytest_collection_modifyitems(config, items):
@@ -30,9 +48,26 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="session")
 def corpus() -> Path:
-    if not CORPUS.is_dir():
-        pytest.fail(f"the shared corpus is missing: {CORPUS}")
-    return CORPUS
+    """The full material corpus (optional: SOURCE_PHONG_CORPUS or ../shared/corpus/vmt); tests
+    that need all of it skip where it is absent."""
+    root = corpus_location.corpus_root(REPO)
+    if root is None:
+        pytest.skip(corpus_location.missing_reason())
+    return root
+
+
+@pytest.fixture(scope="session")
+def fixture_corpus() -> Path:
+    """The redistributable subset of the corpus that ships with the repository (same layout:
+    ``<owner>__<repo>/<original path>``; tests/fixtures/SOURCES.md)."""
+    return FIXTURES
+
+
+@pytest.fixture(scope="session")
+def any_corpus() -> Path:
+    """The full corpus where present, else the shipped subset: for tests that hold for every
+    real material (read, resolve, evaluate) and assert no count."""
+    return corpus_location.corpus_root(REPO) or FIXTURES
 
 
 @pytest.fixture(scope="session")

@@ -115,7 +115,7 @@ def test_deep_nesting_is_refused_not_recursed():
         parse("A {" + " b {" * 200 + " }" * 201, "deep.vmt")
 
 
-def test_agrees_with_srctools_on_the_corpus(corpus):
+def test_agrees_with_srctools_on_the_corpus(any_corpus):
     """Differential check: where srctools parses a corpus file, the trees agree key for key."""
     from srctools.keyvalues import Keyvalues
 
@@ -132,7 +132,7 @@ def test_agrees_with_srctools_on_the_corpus(corpus):
         return [(c.key.lower(), flat_ours(c) if c.is_block else c.value) for c in node.children]
 
     compared = 0
-    for path in sorted(corpus.rglob("*.vmt")):
+    for path in sorted(any_corpus.rglob("*.vmt")):
         text = decode(path.read_bytes())
         try:
             theirs = Keyvalues.parse(text, str(path), allow_escapes=False)
@@ -143,4 +143,5 @@ def test_agrees_with_srctools_on_the_corpus(corpus):
             (r.real_name.lower(), flat(r)) for r in theirs
         ], path
         compared += 1
-    assert compared >= 130
+    # srctools parses all but 5 of the full corpus's 135 files, and all 97 of the shipped subset
+    assert compared >= min(130, len(list(any_corpus.rglob("*.vmt"))))
