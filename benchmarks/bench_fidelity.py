@@ -77,7 +77,7 @@ def worker(engine: str, resolution: int, paths: list[str]) -> None:
                 row["nodes"] = node_count(group) if group is not None else None
                 metrics = compare_render(m, tex, result.exr, result.json)
                 row.update(pixels=metrics.pixels, max=metrics.max_all, p99=max(metrics.p99))
-            except Exception as exc:  # noqa: BLE001 - a benchmark lists a bad material and goes on
+            except Exception as exc:
                 row["error"] = f"{type(exc).__name__}: {exc}"
             print("ROW " + json.dumps(row), flush=True)
 
