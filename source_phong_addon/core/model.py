@@ -247,6 +247,9 @@ def tangent_normal_and_mask(c: ShaderConstants, texels: Texels, base: np.ndarray
     if c.fast or c.bamask:  # spec §1.2 / §2.2: flat normal, mask = base alpha
         normal_ts = None
         mask = base_alpha
+    elif not c.skin and "bump" not in c.roles:  # spec §0: the plain, non-bump path binds no normal map
+        normal_ts = None
+        mask = texels.bump[3]
     else:  # 2 * bump - 1, not renormalised in tangent space (spec §2.2)
         normal_ts = None if normal_given else 2.0 * texels.bump[:3] - 1.0
         mask = texels.bump[3]

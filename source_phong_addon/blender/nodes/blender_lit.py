@@ -238,7 +238,7 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     otherwise $basetexture is the Base Color and $bumpmap the normal, as those importers wire them.
     The exponent lives in a Value node ``sp_k`` (see :func:`set_anchor_exponent`)."""
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, srgb_decode
+    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs
 
     rough = lobe_fit.ANCHORS[formula]
     c = shader_constants(material, textures)
@@ -250,9 +250,7 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     base_rgb, bump_rgb = (1.0, 1.0, 1.0), None
     if not specular_only:
         if textures.get("base") is not None:
-            base_rgb, _ = _image_lookup(g, textures["base"], uv)
-            if textures["base"].colour_space == "sRGB":
-                base_rgb = srgb_decode(g, base_rgb)
+            base_rgb, _ = _image_lookup(g, textures["base"], uv)  # decoded per texel when sRGB
         if textures.get("bump") is not None:
             bump_rgb, _ = _image_lookup(g, textures["bump"], uv)
     normal = _shading_normal(g, material, bump_rgb)
