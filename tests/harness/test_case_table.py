@@ -12,6 +12,7 @@ names the field. The default run is a quick subset; ``-m slow`` runs the whole t
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -138,7 +139,8 @@ CASES: dict[str, Case] = {
                                    None, False),
     "color": (textured_material, _set(color=(0.5, 1.0, 0.7)), None, False),
     "selfillum": (textured_material, _set(selfillum=SelfIllum(tint=(1.0, 0.5, 0.25))), _with_alpha, True),
-    "fastpath": (textured_material, _set(fastpath=True, exponent=Exponent("fastpath", 10.0)), None, False),
+    # spec §1.2: FASTPATH needs no rim (nor any of the other combos), so the case has none
+    "fastpath": (textured_material, _set(fastpath=True, exponent=Exponent("fastpath", 10.0), rim=Rim()), None, False),
     "phong": (textured_material, _set(phong=False), None, False),
     "alpha + translucent": (textured_material, _set(alpha=0.5, translucent=True), None, False),
     "alpha_test": (textured_material, _set(alpha_test=True), _with_alpha, False),
@@ -157,42 +159,29 @@ CASES: dict[str, Case] = {
     "bump texture": (_drop("bump", "lightwarp"), _add_back("bump", "lightwarp"), None, False),
 }
 
-# Fields agreed for SourceMaterial that are not in this checkout's params.py yet: their cases
-# run once they exist (the change sets the field away from its default).
-PENDING_FIELDS = {
-    "additive": (_set(additive=True), None),
-    "alpha_test_reference": (_set(alpha_test=True, alpha_test_reference=0.3), _with_alpha),
-    "nocull": (_set(nocull=True, translucent=True, alpha=0.5), None),
-    "vertex_alpha": (_set(vertex_alpha=True, translucent=True), None),
-}
-_FIELDS = {f.name for f in dataclasses.fields(SourceMaterial)}
-for _name, (_change, _tex) in PENDING_FIELDS.items():
-    if _name in _FIELDS:
-        CASES[_name] = (textured_material, _change, _tex, False)
+# the opacity fields (each changed away from its default)
+CASES.update({
+    "additive": (textured_material, _set(additive=True), None, False),
+    "alpha_test_reference": (textured_material, _set(alpha_test=True, alpha_test_reference=0.3), _with_alpha, False),
+    "nocull": (textured_material, _set(nocull=True, translucent=True, alpha=0.5), None, False),
+    "vertex_alpha": (textured_material, _set(vertex_alpha=True, translucent=True), None, False),
+})
 
 
-# Engine rules the Source-exact group did not yet follow when this table was written (fixed in
-# parallel in blender/nodes): strict, so each one fails loudly once the group follows the rule.
-NOT_YET = {
-    "half_lambert": "plain Lambert when half_lambert is off (spec §0, the plain VertexLitGeneric path)",
-    "profile rd": "the rd profile's half_lambert off and luminance Phong mask (spec §6)",
-    "luminance_phong_mask": "the luminance Phong mask of later branches (spec §6)",
-    "selfillum": "self-illumination by base alpha and $selfillumtint (spec §2.9)",
-    "fastpath": "one rim rule on FASTPATH (spec §1.2, §2.10): the model adds the rim light, the group "
-                "draws none (with the rim off they agree to 1e-4/255); which follows the engine is open",
-    "alpha + translucent": "translucency the engine's way (spec §1.1): alpha = base alpha x $alpha, back "
-                           "faces culled unless $nocull (36/255)",
-    "alpha_test": "the alpha test (spec §1.1): the group draws every pixel, the engine only those whose "
-                  "alpha passes $alphatestreference",
-}
+def test_every_sourcematerial_field_has_a_case():
+    """A field added to SourceMaterial without a case here fails (bookkeeping fields excepted)."""
+    # envmap: its sub-fields have rows; detail: the Source-exact group has no $detail terms yet
+    bookkeeping = {"path", "shader", "profile", "textures", "params", "warnings", "unsupported", "proxies",
+                   "envmap", "detail"}
+    covered = {word for name in CASES for word in re.split(r"[ .+()]+", name)}
+    missing = {f.name for f in dataclasses.fields(SourceMaterial)} - bookkeeping - covered
+    assert not missing, f"no case-table row for {sorted(missing)}"
 
 
 def _params(quick_only: bool) -> list:
     out = []
     for name, (_, _, _, quick) in CASES.items():
         marks = [] if quick or not quick_only else [pytest.mark.slow]
-        if name in NOT_YET:
-            marks.append(pytest.mark.xfail(strict=True, reason=f"group does not yet follow: {NOT_YET[name]}"))
         out.append(pytest.param(name, marks=marks, id=name.replace(" ", "_")))
     return out
 
@@ -217,7 +206,7 @@ def _wrong_metrics(wrong: SourceMaterial, textures: dict, gb: Any, beauty: Any, 
 
     res = evaluate(wrong, textures, gb, scene.camera.position, scene.lights, scene.ambient_cube)
     expected, decided = expected_premultiplied(np.asarray(res.rgb), np.asarray(res.alpha), opacity(wrong),
-                                               float(getattr(wrong, "alpha_test_reference", 0.5)))
+                                               wrong.alpha_test_reference)
     return metrics(beauty[..., :3], expected, interior(gb.coverage) & decided).max_all
 
 
@@ -248,9 +237,6 @@ def test_case_table_eevee(empty_scene, tmp_path, name):
 
 
 @pytest.mark.render
-@pytest.mark.xfail(strict=True, reason="group does not yet follow: the flat normal texel (127, 127, 255) on "
-                   "the skin path without $bumpmap (spec §1.1, §7 step 2): 0.56/255; 7e-5/255 with the "
-                   "vertex normal")
 def test_untextured_cycles_is_float_exact(empty_scene, tmp_path):
     """No textures: only float32 arithmetic separates group and model (0.01/255)."""
     base, _ = textured_material()
