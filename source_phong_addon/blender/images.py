@@ -2,10 +2,11 @@
 
 Images hold the texels exactly as stored. Textures decoded from an 8-bit-per-channel VTF format
 (every value is k/255) become PNG files packed into the .blend (``core.png``: encoded from the
-decoded array, no per-texel Python), which both engines read back as exactly k/255; they are
-packed from the start, so an interactive import survives a save like a batch one. Everything
-else is a full-precision float buffer filled with one ``foreach_set`` (no half floats on the
-GPU), packed by Blender (OpenEXR) when the .blend is saved with packing. Blender never
+decoded array, no per-texel Python), which both engines read back as exactly k/255. Everything
+else (float VTFs, PNG/TGA sources, cube atlases) is a full-precision float buffer filled with
+one ``foreach_set`` (no half floats on the GPU) and packed at once as 32-bit OpenEXR (lossless:
+``_pack_float``). Every image is packed when it is created, so every import path (operator,
+drag and drop, panel, batch) survives a save and reopen texel for texel. Blender never
 converts an in-memory float buffer's colour space, and it would do so in a different order in
 each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes
 after the bilinear lookup, exactly as core.model does (material.py, ``srgb_decode``): every
@@ -70,7 +71,17 @@ def texture_image(texture: Texture, frame: int = 0) -> Any:
     px = np.ascontiguousarray(texels[::-1], dtype=np.float32)
     img.pixels.foreach_set(px.ravel())
     img.update()
+    _pack_float(img)
     return img
+
+
+def _pack_float(img: Any) -> None:
+    """Pack a float image now (OpenEXR, float32: lossless); a generated image left unpacked is
+    blank after the .blend is saved and reopened. The path names the file ``unpack`` would write."""
+    import bpy
+
+    img.pack()
+    img.filepath_raw = "//textures/" + bpy.path.clean_name(img.name) + ".exr"
 
 
 def _set_up(img: Any) -> None:
@@ -178,4 +189,5 @@ def cube_atlas(texture: Texture, frame: int = 0) -> Any:
     img.pixels.foreach_set(np.ascontiguousarray(faces.reshape(n * h, w, 4), dtype=np.float32).ravel())
     img.update()
     img[KEY] = key
+    _pack_float(img)
     return img

@@ -19,6 +19,7 @@ from typing import Any
 
 import bpy
 
+from ..core.filesystem import check_vmt_file
 from ..core.ingest import load
 from ..core.params import SourceMaterial
 from .lights import scene_lights, world_ambient
@@ -91,6 +92,7 @@ def import_vmt(
     if mode not in ("SOURCE", "BLENDER"):
         raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
     scene = context.scene
+    check_vmt_file(path)  # a readme, a VTF or binary data is refused, never imported best-effort
     if loaded is None:
         loaded = load(path, roots=roots, game=game, profile=profile)
     material, textures, warnings = loaded
@@ -130,6 +132,8 @@ def import_vmt(
                     obj.material_slots[obj.active_material_index].material = mat
                 else:
                     obj.data.materials.append(mat)
+    if mat.users == 0:  # imported unassigned: a material with no users is dropped on save
+        mat.use_fake_user = True
     return ImportResult(mat, material, warnings, updated=old is not None)
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from ..core.errors import SourcePhongError
 from .preferences import MODES, PROFILES
 
 
@@ -45,23 +46,28 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return super().invoke(context, event)
 
     def selected_paths(self) -> list[Path]:
-        """The chosen files; a chosen folder (no file names) means every .vmt below it."""
+        """The chosen files; a chosen folder (no file names) means every .vmt below it. Raises
+        ``SourcePhongError`` for a missing path, a folder without VMTs or a file that is not a VMT:
+        an empty ``directory`` or ``filepath`` is never read as the working directory."""
+        from ..core.filesystem import vmt_files
+
         names = [f.name for f in self.files if f.name]
         if names:
-            return [Path(self.directory, n) for n in names]
-        target = Path(self.filepath) if self.filepath else Path(self.directory)
-        if target.is_dir() or (not target.suffix and Path(self.directory).is_dir()):
-            folder = target if target.is_dir() else Path(self.directory)
-            return sorted(p for p in folder.rglob("*") if p.suffix.lower() == ".vmt" and p.is_file())
-        return [target]
+            if not self.directory:
+                raise SourcePhongError("file names given without their folder")
+            return vmt_files([Path(self.directory, n) for n in names])
+        if self.filepath:
+            return vmt_files([self.filepath])
+        return vmt_files([self.directory])
 
     def execute(self, context):
         from . import images
         from .importer import import_vmt
 
-        paths = self.selected_paths()
-        if not paths:
-            self.report({"WARNING"}, "No .vmt files selected")
+        try:
+            paths = self.selected_paths()
+        except SourcePhongError as exc:
+            self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         wm = context.window_manager
         wm.progress_begin(0, len(paths))

@@ -16,7 +16,8 @@ HELP = "import VMT files or whole folders into a .blend library (materials, shar
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("paths", nargs="+", type=Path, help="VMT files or folders (searched recursively)")
+    # str, not Path: Path("") is ".", which would import the working directory
+    p.add_argument("paths", nargs="+", help="VMT files or folders (searched recursively)")
     p.add_argument("--out", type=Path, required=True, help="the .blend file to write")
     p.add_argument("--root", action="append", default=[], type=Path, help="extra game/material root (repeatable)")
     p.add_argument("--game", type=Path, help="a game folder with gameinfo.txt")
@@ -39,15 +40,15 @@ def parse_shard(text: str) -> tuple[int, int]:
 
 
 def collect(paths: list[Path]) -> list[Path]:
-    found: list[Path] = []
-    for p in paths:
-        if p.is_dir():
-            found += sorted(q for q in p.rglob("*") if q.suffix.lower() == ".vmt" and q.is_file())
-        elif p.is_file():
-            found.append(p)
-        else:
-            raise UsageError(f"{p}: no such file or folder")
-    return found
+    """The VMTs to import; a missing path, a folder without VMTs or a named file that is not a
+    VMT is a usage error (exit 2), never an import of something else (core.filesystem.vmt_files)."""
+    from ..core.errors import SourcePhongError
+    from ..core.filesystem import vmt_files
+
+    try:
+        return vmt_files(paths)
+    except SourcePhongError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def shard_of(files: list[Path], k: int, n: int) -> list[Path]:
@@ -134,8 +135,8 @@ def _store_images(out: Path, how: str) -> None:
             continue
         folder.mkdir(parents=True, exist_ok=True)
         name = bpy.path.clean_name(image.name)
-        if image.packed_file is not None and image.source == "FILE":  # a packed PNG (blender.images)
-            target = folder / (name + ".png")
+        if image.packed_file is not None and image.source == "FILE":  # packed by blender.images
+            target = folder / (name + (".exr" if image.is_float else ".png"))  # float ones are EXR
             target.write_bytes(image.packed_file.data)
             image.unpack(method="REMOVE")
         else:

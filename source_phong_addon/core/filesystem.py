@@ -457,3 +457,67 @@ class GameFileSystem:
             if data is not None:
                 return data
         return None
+
+
+# --- Input files: what the user asks us to import (operator, drag and drop, CLI) -------------
+
+VMT_SUFFIX = ".vmt"
+_SNIFF_BYTES = 1 << 16
+# A VMT opens with its shader name (quoted or bare) and the '{' of its body, after optional
+# whitespace and // comments (spec: VMT syntax is KeyValues).
+_VMT_START = re.compile(r'\A(?:\s|//[^\n]*\n)*(?:"[^"\n]*"|[^\s{}"]+)(?:\s|//[^\n]*\n)*\{')
+_CONTROL = re.compile(r"[\x00-\x08\x0e-\x1f\x7f]")
+
+
+def check_vmt_file(path: str | Path) -> Path:
+    """``path`` as a VMT worth importing, or ``SourcePhongError`` saying why not: missing, not a
+    ``.vmt``, empty, binary data, or text that does not open as a material (``Shader {``). The
+    engine reads anything best-effort; an import must not turn a readme or a VTF into a material."""
+    from .keyvalues import decode
+
+    path = Path(path)
+    shown = str(path)
+    if not path.exists():
+        raise SourcePhongError("no such file", shown)
+    if not path.is_file():
+        raise SourcePhongError("not a file", shown)
+    if path.suffix.lower() != VMT_SUFFIX:
+        raise SourcePhongError(f"not a .vmt file (a Valve material); {path.suffix or 'no extension'} is "
+                               "not imported", shown)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_SNIFF_BYTES)
+    except OSError as exc:
+        raise SourcePhongError(f"cannot be read: {exc.strerror or exc}", shown) from None
+    if not head.strip():
+        raise SourcePhongError("empty file, not a material", shown)
+    utf16 = head[:2] == b"\xff\xfe"
+    if not utf16 and b"\x00" in head.rstrip(b"\x00"):
+        raise SourcePhongError("binary data, not a VMT (a text file)", shown)
+    text = decode(head)
+    if _CONTROL.search(text):
+        raise SourcePhongError("binary data, not a VMT (a text file)", shown)
+    if not _VMT_START.match(text):
+        raise SourcePhongError("does not start like a material (a shader name, then '{')", shown, 1)
+    return path
+
+
+def vmt_files(paths: Sequence[str | Path]) -> list[Path]:
+    """The VMTs named by ``paths``: files (each checked by ``check_vmt_file``) and folders (every
+    ``.vmt`` below, sorted). A missing path, an empty path or a folder without VMTs raises
+    ``SourcePhongError``: nothing else is ever imported in their place."""
+    found: list[Path] = []
+    for raw in paths:
+        if not str(raw).strip():
+            raise SourcePhongError("empty path: no file or folder given")
+        p = Path(raw)
+        if p.is_dir():
+            inside = sorted(q for q in p.rglob("*") if q.suffix.lower() == VMT_SUFFIX and q.is_file())
+            if not inside:
+                raise SourcePhongError("folder holds no .vmt files", str(p))
+            found += inside
+        elif p.exists():
+            found.append(check_vmt_file(p))
+        else:
+            raise SourcePhongError("no such file or folder", str(p))
+    return found
