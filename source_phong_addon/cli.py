@@ -8,10 +8,13 @@ Exit codes: 0 ok, 1 failed, 2 bad usage.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import IO
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -52,11 +55,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_JSON_OUT: list[IO[str]] = []  # inside _json_stdout(): the real stdout, where the one JSON document goes
+
+
+@contextlib.contextmanager
+def _json_stdout() -> Iterator[None]:
+    """With --json, stdout holds exactly one JSON document: file descriptor 1 points at stderr
+    while the command runs (Blender's, Cycles' and Python's log lines all write to it), and
+    ``emit`` writes to the saved descriptor."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    out = os.fdopen(os.dup(saved), "w", encoding="utf-8")
+    _JSON_OUT.append(out)
+    try:
+        yield
+    finally:
+        _JSON_OUT.remove(out)
+        out.close()
+        sys.stdout.flush()
+        _flush_c_stdio()  # C printf buffers (Blender's "Info: Saved ...") belong to stderr too
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to reach (Windows): nothing buffered we own
+        pass
+
+
 def emit(args: argparse.Namespace, payload: object, text: str) -> None:
     """Print ``payload`` as JSON with --json, else the human-readable ``text``."""
     if getattr(args, "json", False):
-        json.dump(payload, sys.stdout, indent=2, sort_keys=False, default=str)
-        sys.stdout.write("\n")
+        out = _JSON_OUT[-1] if _JSON_OUT else sys.stdout
+        json.dump(payload, out, indent=2, sort_keys=False, default=str)
+        out.write("\n")
+        out.flush()
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
 
@@ -68,7 +106,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return int(args._run(args))
+        with _json_stdout() if getattr(args, "json", False) else contextlib.nullcontext():
+            return int(args._run(args))
     except UsageError as exc:
         parser.exit(EXIT_USAGE, f"source-phong {args.command}: error: {exc}\n")
     return EXIT_FAILED  # pragma: no cover - parser.exit raises

@@ -34,6 +34,7 @@ class ImportResult:
     source: SourceMaterial
     warnings: list[str] = field(default_factory=list)
     updated: bool = False  # an earlier import of the same file was updated
+    missing: list[str] = field(default_factory=list)  # "role: engine path" of textures not found (stand-ins)
 
 
 def material_key(path: str | Path) -> str:
@@ -134,7 +135,8 @@ def import_vmt(
                     obj.data.materials.append(mat)
     if mat.users == 0:  # imported unassigned: a material with no users is dropped on save
         mat.use_fake_user = True
-    return ImportResult(mat, material, warnings, updated=old is not None)
+    missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
+    return ImportResult(mat, material, warnings, updated=old is not None, missing=missing)
 
 
 def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str],

@@ -83,6 +83,12 @@ def run(args: argparse.Namespace) -> int:
     text = [f"imported {summary['imported']} of {summary['total']} material(s) into {args.out}",
             f"{summary['warnings']} warning(s), {len(summary['failed'])} failed",
             f"{summary['seconds']:.2f} s ({summary['materials_per_s']:.1f} materials/s)"]
+    for f in summary["files"]:  # what each file lost on the way: warnings, missing textures, unsupported
+        notes = ([f"warning: {w}" for w in f["warnings"]] + [f"missing texture: {m}" for m in f["missing_textures"]]
+                 + [f"unsupported: {u}" for u in f["unsupported"]])
+        if notes:
+            text.append(f"  {f['path']} ({f['material']}):")
+            text += [f"    {line}" for line in notes]
     text += [f"  FAILED {f['path']}: {f['error']}" for f in summary["failed"]]
     emit(args, summary, "\n".join(text))
     return EXIT_OK if not summary["failed"] else EXIT_FAILED
@@ -96,7 +102,7 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
 
     t0 = time.perf_counter()
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    failed, warnings, imported = [], 0, 0
+    failed, warnings, imported, per_file = [], 0, 0, []
     # The next files are read and decoded, and PNGs encoded, on other cores while the nodes are built.
     ahead = prefetch(files, roots=args.root, game=args.game, profile=args.profile)
     with images.batch():
@@ -111,13 +117,16 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
             result.material.use_fake_user = True  # a library keeps materials nobody uses yet
             imported += 1
             warnings += len(result.warnings)
+            per_file.append({"path": str(path), "material": result.material.name, "warnings": list(result.warnings),
+                             "missing_textures": result.missing, "unsupported": list(result.source.unsupported)})
     progress(len(files), len(files), "", args.quiet)
     _store_images(args.out, args.textures)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
     seconds = time.perf_counter() - t0
     return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
-            "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0}
+            "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0,
+            "files": per_file}
 
 
 def _store_images(out: Path, how: str) -> None:
@@ -171,7 +180,10 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         parts = []
         for part, proc in procs:
             out, _ = proc.communicate()
-            parts.append((part, json.loads(out[out.index("{"):]) if "{" in out else None))
+            try:
+                parts.append((part, json.loads(out)))  # --json: stdout is exactly one document
+            except ValueError:  # the worker died before writing it
+                parts.append((part, None))
         bpy.ops.wm.read_factory_settings(use_empty=True)
         for part, _ in parts:
             if part.exists():
@@ -190,7 +202,8 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     imported = sum(s["imported"] for s in summaries)
     return {"out": str(args.out), "total": len(files), "imported": imported,
             "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
-            "materials_per_s": imported / seconds if seconds else 0.0}
+            "materials_per_s": imported / seconds if seconds else 0.0,
+            "files": sorted((f for s in summaries for f in s["files"]), key=lambda f: f["path"])}
 
 
 def _merge_duplicates() -> None:
