@@ -12,6 +12,7 @@ import os
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -75,6 +76,9 @@ def import_vmt(
     asset: bool = True,
     mode: str | None = None,
     loaded: tuple[SourceMaterial, dict[str, Any], list[str]] | None = None,
+    into: Any = None,
+    key: str | None = None,
+    engine_name: bool = False,
 ) -> ImportResult:
     """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
 
@@ -83,42 +87,53 @@ def import_vmt(
     marks the node group as an asset with a preview (from the model, no render). ``mode``:
     "SOURCE" (Source-exact, default from the preferences) or "BLENDER" (Blender-lit).
     ``loaded``: what ``core.ingest.load`` returned for ``path`` (see :func:`prefetch`).
+
+    The material is rebuilt in place (same datablock and name, every user kept) when it is
+    ``into``, an earlier import of the same file, or a material of the same name not imported
+    from another file (a model's slot named after the VMT). ``key``: what identifies the file
+    when it is not a plain path (a VMT inside a VPK: ``core.game_materials.load_located``).
+    ``engine_name``: name a new material by its engine path (``models/x/y``, as SourceIO and
+    Blender Source Tools do) instead of the file's stem.
     """
     context = context or bpy.context
     prefs = addon_preferences(context)
     if roots is None:
-        roots = [p for p in (prefs.game_paths.split(";") if prefs else []) if p.strip()]
+        roots = prefs.search_paths() if prefs else []
     profile = profile or (prefs.profile if prefs else "sdk2013-mp")
     mode = (mode or (prefs.mode if prefs else "SOURCE")).upper()
     if mode not in ("SOURCE", "BLENDER"):
         raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
     scene = context.scene
-    check_vmt_file(path)  # a readme, a VTF or binary data is refused, never imported best-effort
+    if key is None:
+        check_vmt_file(path)  # a readme, a VTF or binary data is refused, never imported best-effort
+        key = material_key(path)  # once: resolving a deep path costs a system call per component
     if loaded is None:
         loaded = load(path, roots=roots, game=game, profile=profile)
     material, textures, warnings = loaded
     if lights is None:
         lights = scene_lights(scene) if scene is not None else []
     ambient = world_ambient(scene) if scene is not None else None
-    name = Path(path).stem
+    engine = engine_path(path)
+    name = engine[:-4].removeprefix("materials/") if engine_name and engine else Path(path).stem
+    if len(name) > 63:  # Blender's name limit: the stem then
+        name = Path(path).stem
 
-    key = material_key(path)  # once: resolving a deep path costs a system call per component
-    old = _imported_as(key)
-    if mode == "SOURCE":
-        mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
-    else:
-        from .nodes.blender_lit import build_blender_lit
+    target = into or _imported_as(key) or _same_name(name, key)
+    with _building_into(target):
+        if mode == "SOURCE":
+            mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+        else:
+            from .nodes.blender_lit import build_blender_lit
 
-        engine = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
-        mat = build_blender_lit(material, textures, engine=engine, name=name)
+            kind = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
+            mat = build_blender_lit(material, textures, engine=kind, name=name)
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
     warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
-    if old is not None:
-        old_name = old.name
-        old.user_remap(mat)
-        bpy.data.materials.remove(old)
-        mat.name = old_name
     record(mat, path, material, warnings, key)
+    if engine:
+        mat["source_phong_engine_path"] = engine
+        if "full_path" not in mat:  # SourceIO's name for it: its own lookups find this material
+            mat["full_path"] = engine[:-4].removeprefix("materials/")
     mat["source_phong_mode"] = mode
     if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
         mat.source_phong.mode = mode
@@ -136,7 +151,57 @@ def import_vmt(
     if mat.users == 0:  # imported unassigned: a material with no users is dropped on save
         mat.use_fake_user = True
     missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
-    return ImportResult(mat, material, warnings, updated=old is not None, missing=missing)
+    return ImportResult(mat, material, warnings, updated=target is not None, missing=missing)
+
+
+def engine_path(path: str | Path) -> str | None:
+    """``.../materials/models/x.vmt`` -> ``materials/models/x.vmt`` (the nearest ``materials``
+    folder, as the engine names it; also for ``archive_dir.vpk/materials/...``), or None."""
+    parts = Path(path).parts
+    for i in range(len(parts) - 1, -1, -1):
+        if parts[i].lower() == "materials" and i < len(parts) - 1:
+            return "/".join(parts[i:]).lower()
+    return None
+
+
+def _same_name(name: str, key: str) -> Any | None:
+    """A local material called ``name`` that was not imported from another file: re-used, so
+    that importing ``hands.vmt`` beside a model's ``hands`` slot shades that slot (no ``hands.001``)."""
+    mat = bpy.data.materials.get(name)
+    if mat is None or mat.library is not None or mat.get("source_phong_vmt", key) != key:
+        return None
+    return mat
+
+
+@contextmanager
+def _building_into(target: Any | None) -> Iterator[None]:
+    """Inside, the node compiler's ``new_material`` hands out ``target`` (its node tree emptied,
+    its light drivers and our records dropped) instead of a new datablock: a rebuild keeps the
+    material itself, so every user, its name and other add-ons' properties stay."""
+    if target is None:
+        yield
+        return
+    from .nodes import blender_lit
+    from .nodes import material as material_mod
+    from .nodes.graph import Graph
+
+    def reuse(_name: str) -> tuple[Any, Graph]:
+        if target.node_tree is None or bpy.app.version < (5, 0, 0):
+            target.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
+        target.node_tree.animation_data_clear()  # drivers of the old light bindings and proxies
+        target.node_tree.nodes.clear()
+        for k in [k for k in target.keys() if k.startswith("source_phong_")]:
+            del target[k]
+        if hasattr(target, "surface_render_method"):
+            target.surface_render_method = "DITHERED"  # Blender's default; the build sets BLENDED for alpha
+        return target, Graph(target.node_tree)
+
+    saved = material_mod.new_material, blender_lit.new_material
+    material_mod.new_material = blender_lit.new_material = reuse
+    try:
+        yield
+    finally:
+        material_mod.new_material, blender_lit.new_material = saved
 
 
 def record(mat: Any, path: str | Path, material: SourceMaterial, warnings: Sequence[str],
@@ -183,3 +248,137 @@ def prefetch(paths: Iterable[Path], *, roots: Sequence[str | Path] = (), game: s
                 yield queue.popleft()
         while queue:
             yield queue.popleft()
+
+
+# --- Shading a model's material slots from the game's files ----------------------------------
+
+
+@dataclass
+class ShadeEntry:
+    """One material slot: what was found for it (``core.game_materials`` statuses) and done."""
+
+    object: str
+    slot: int
+    material: str
+    status: str  # "found", "not found", "ambiguous", "failed", "empty slot"
+    path: str | None = None
+    via: str = ""
+    candidates: list[str] = field(default_factory=list)
+    error: str = ""
+    warnings: list[str] = field(default_factory=list)
+
+
+def slot_cdmaterials(obj: Any, mat: Any, scene: Any = None) -> list[str]:
+    """The ``$cdmaterials`` folders an importer recorded for ``obj``'s material ``mat``, in the
+    engine's order: a ``cdmaterials`` / ``$cdmaterials`` custom property (a list, or a ``;``- or
+    line-separated string) on the object, its mesh or its parent armature; Blender Source Tools'
+    per-material ``vs.override_dmx_export_path`` and its scene-wide ``vs.material_path`` (the
+    folder it records from a DMX/QC import)."""
+    found: list[str] = []
+    holders = [obj, getattr(obj, "data", None), getattr(obj, "parent", None)]
+    for holder in holders:
+        if holder is None:
+            continue
+        for prop in ("cdmaterials", "$cdmaterials"):
+            value = holder.get(prop)
+            if value is None:
+                continue
+            items = value.replace(";", "\n").splitlines() if isinstance(value, str) else list(value)
+            found += [str(v).strip() for v in items if str(v).strip()]
+    vs = getattr(mat, "vs", None)
+    if vs is not None and getattr(vs, "override_dmx_export_path", "").strip():
+        found.append(vs.override_dmx_export_path.strip())
+    scene_vs = getattr(scene, "vs", None) if scene is not None else None
+    if scene_vs is not None and getattr(scene_vs, "material_path", "").strip():
+        found.append(scene_vs.material_path.strip())
+    return list(dict.fromkeys(found))
+
+
+def slot_material_name(mat: Any) -> str:
+    """The name to look a slot's VMT up by: the engine path an importer recorded (ours, or
+    SourceIO's ``full_path``), else the material's name."""
+    for prop in ("source_phong_engine_path", "full_path"):
+        value = mat.get(prop)
+        if isinstance(value, str) and value.strip():
+            return value.strip()
+    return mat.name
+
+
+def shade_objects(
+    objects: Iterable[Any], finder: Any, *, context: Any = None, profile: str | None = None,
+    mode: str | None = None, lights: Sequence[Any] | None = None,
+) -> list[ShadeEntry]:
+    """Rebuild every material slot of ``objects`` in place from the VMT ``finder``
+    (``core.game_materials.MaterialFinder``) finds for it; a material used by several slots is
+    rebuilt once. Returns one entry per slot (found / not found / ambiguous / failed)."""
+    from ..core.errors import SourcePhongError
+    from ..core.game_materials import FOUND, load_located
+    from . import images
+
+    context = context or bpy.context
+    prefs = addon_preferences(context)
+    profile = profile or (prefs.profile if prefs else "sdk2013-mp")
+    scene = context.scene
+    if lights is None:
+        lights = scene_lights(scene) if scene is not None else []
+    done: dict[int, ShadeEntry] = {}  # material pointer -> its result
+    entries: list[ShadeEntry] = []
+    with images.batch():
+        for obj in objects:
+            for i, slot in enumerate(getattr(obj, "material_slots", ())):
+                mat = slot.material
+                if mat is None:
+                    entries.append(ShadeEntry(obj.name, i, "", "empty slot"))
+                    continue
+                prior = done.get(mat.as_pointer())
+                if prior is not None:
+                    entries.append(ShadeEntry(obj.name, i, mat.name, prior.status, prior.path, prior.via,
+                                              prior.candidates, prior.error, prior.warnings))
+                    continue
+                match = finder.find(slot_material_name(mat), slot_cdmaterials(obj, mat, scene))
+                entry = ShadeEntry(obj.name, i, mat.name, match.status, match.path, match.via,
+                                   list(match.candidates))
+                if match.status == FOUND:
+                    try:
+                        material, textures, warnings, key = load_located(finder.fs, match, profile)
+                        display = (Path(match.located.file) / match.path if match.located.archive
+                                   else Path(match.located.file))
+                        result = import_vmt(display, context=context, profile=profile, mode=mode, lights=lights,
+                                            loaded=(material, textures, warnings), into=mat, key=key)
+                        entry.warnings = list(result.warnings)
+                        result.material["source_phong_engine_path"] = match.path
+                    except SourcePhongError as exc:
+                        entry.status, entry.error = "failed", str(exc)
+                done[mat.as_pointer()] = entry
+                entries.append(entry)
+    return entries
+
+
+def shade_summary(entries: Sequence[ShadeEntry]) -> dict[str, int]:
+    """Slots per status."""
+    counts: dict[str, int] = {}
+    for e in entries:
+        counts[e.status] = counts.get(e.status, 0) + 1
+    return counts
+
+
+def search_roots(context: Any = None) -> list[Path]:
+    """The preferences' game folders, as ``GameFileSystem`` roots: a folder holding a
+    ``gameinfo.txt`` stands for all of its search paths (VPKs, ``custom/*``, the base game)."""
+    prefs = addon_preferences(context)
+    roots: list[Path] = []
+    for raw in prefs.search_paths() if prefs else []:
+        p = Path(raw)
+        info = p / "gameinfo.txt"
+        roots.append(info if p.is_dir() and info.is_file() else p)
+    return roots
+
+
+def game_filesystem(context: Any = None, game: str | Path | None = None) -> Any:
+    """The game file system shading looks in: ``game`` (a folder with gameinfo.txt) when given,
+    else the preferences' game folders."""
+    from ..core.filesystem import GameFileSystem
+
+    if game:
+        return GameFileSystem(game=game)
+    return GameFileSystem(search_roots(context))

@@ -97,6 +97,54 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return {"FINISHED"} if len(failed) < len(paths) else {"CANCELLED"}
 
 
+class SOURCEPHONG_OT_shade_from_game(bpy.types.Operator):
+    """Rebuild each material slot in place from its VMT in the game's files (found by the slot's name)"""
+
+    bl_idname = "object.source_phong_shade_from_game"
+    bl_label = "Shade from Game Files"
+    bl_options = {"REGISTER", "UNDO"}
+
+    scope: bpy.props.EnumProperty(
+        name="Objects", default="SELECTED",
+        items=(("SELECTED", "Selected", "The selected objects"), ("SCENE", "Whole scene", "Every object of the scene")),
+    )
+    game: bpy.props.StringProperty(
+        name="Game folder", subtype="DIR_PATH", default="",
+        description="A game folder with gameinfo.txt; empty: the game folders of the add-on preferences",
+    )
+
+    def execute(self, context):
+        from ..core.game_materials import FOUND, MaterialFinder
+        from .importer import game_filesystem, shade_objects, shade_summary
+
+        objects = context.selected_objects if self.scope == "SELECTED" else context.scene.objects
+        objects = [o for o in objects if getattr(o, "material_slots", None)]
+        if not objects:
+            self.report({"ERROR"}, "No objects with material slots to shade")
+            return {"CANCELLED"}
+        try:
+            fs = game_filesystem(context, self.game or None)
+        except (SourcePhongError, OSError) as exc:
+            self.report({"ERROR"}, f"Game files: {exc}")
+            return {"CANCELLED"}
+        if not fs.mounts:
+            self.report({"ERROR"}, "No game folder: set one here or in the add-on preferences")
+            return {"CANCELLED"}
+        entries = shade_objects(objects, MaterialFinder(fs), context=context)
+        for e in entries:
+            where = f"{e.object} slot {e.slot + 1} ({e.material or 'empty'})"
+            if e.status == FOUND:
+                self.report({"INFO"}, f"{where}: {e.path} ({e.via})")
+            elif e.status == "ambiguous":
+                self.report({"WARNING"}, f"{where}: ambiguous, one of {', '.join(e.candidates)}")
+            elif e.status != "empty slot":
+                self.report({"WARNING"}, f"{where}: {e.status}{': ' + e.error if e.error else ''}")
+        counts = shade_summary(entries)
+        text = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+        self.report({"INFO"} if counts.get(FOUND) == len(entries) else {"WARNING"}, f"Shaded slots: {text}")
+        return {"FINISHED"} if counts.get(FOUND) else {"CANCELLED"}
+
+
 class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
     """Drop .vmt files into the 3D viewport to import them."""
 
@@ -114,12 +162,19 @@ def menu_func_import(self, context):
     self.layout.operator(SOURCEPHONG_OT_import_vmt.bl_idname, text="Valve Material (.vmt)")
 
 
+def menu_func_object(self, context):
+    self.layout.separator()
+    self.layout.operator(SOURCEPHONG_OT_shade_from_game.bl_idname, icon="MATERIAL")
+
+
 def register_hooks() -> None:
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
+    bpy.types.VIEW3D_MT_object.append(menu_func_object)
 
 
 def unregister_hooks() -> None:
+    bpy.types.VIEW3D_MT_object.remove(menu_func_object)
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
 
 
-CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_FH_vmt]
+CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_shade_from_game, SOURCEPHONG_FH_vmt]

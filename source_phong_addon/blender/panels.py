@@ -92,6 +92,7 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
         if not vmt:
             layout.label(text="Not a Source Phong material")
             layout.operator("import_scene.source_phong_vmt", icon="IMPORT")
+            layout.operator("object.source_phong_shade_from_game", icon="MATERIAL")
             return
         layout.label(text=bpy.path.basename(vmt), icon="MATERIAL")
         layout.label(text=f"Profile: {mat.get('source_phong_profile', '')}")
@@ -118,7 +119,9 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
                 if hasattr(socket, "default_value"):
                     box.prop(socket, "default_value", text=socket.name)
 
-        layout.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
+        row = layout.row()
+        row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
+        row.operator("object.source_phong_shade_from_game", icon="MATERIAL")
         for title, key, icon in (("Warnings", "source_phong_warnings", "ERROR"),
                                  ("Unsupported", "source_phong_unsupported", "CANCEL")):
             lines = [ln for ln in str(mat.get(key, "")).splitlines() if ln]

@@ -37,6 +37,10 @@ class SourcePhongPreferences(bpy.types.AddonPreferences):
     profile: bpy.props.EnumProperty(name="Default profile", items=PROFILES, default="sdk2013-mp")
     mode: bpy.props.EnumProperty(name="Default mode", items=MODES, default="SOURCE")
 
+    def search_paths(self) -> list[str]:
+        """The game folders, gameinfo.txt files and VPKs to search, in order."""
+        return [p.strip() for p in self.game_paths.split(";") if p.strip()]
+
     def draw(self, context):
         layout = self.layout
         layout.prop(self, "game_paths")

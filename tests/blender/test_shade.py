@@ -1,0 +1,137 @@
+"""Shade from game files: slots named by basename, engine path, $cdmaterials or SourceIO's
+full_path are rebuilt in place from a game folder with a VPK holding VMTs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.blender.test_save_reopen import assert_survives
+from tests.core.test_game_materials import make_game
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models" / "sample"
+
+
+@pytest.fixture
+def addon(empty_scene):
+    import bpy
+
+    from source_phong_addon import register, unregister
+
+    register()
+    yield bpy
+    unregister()
+
+
+def _mesh_with_slots(bpy, scene, name, materials):
+    obj = bpy.data.objects.new(name, bpy.data.meshes.new(name))
+    scene.collection.objects.link(obj)
+    for mat in materials:
+        obj.data.materials.append(mat)
+    return obj
+
+
+def model_scene(bpy, scene):
+    """What a model importer leaves: plain materials named after their VMTs."""
+    mats = {n: bpy.data.materials.new(n) for n in
+            ("hands", "models/loose/body", "skin", "dup", "nothing", "imported_by_sourceio")}
+    mats["imported_by_sourceio"]["full_path"] = "models/loose/body"  # SourceIO's record
+    mats["hands"]["other_addon"] = 7  # someone else's property, kept by an in-place rebuild
+    a = _mesh_with_slots(bpy, scene, "a", [mats["hands"], mats["models/loose/body"], mats["skin"]])
+    a["cdmaterials"] = "models/nothere;models/custom"  # what a QC/MDL importer may record
+    b = _mesh_with_slots(bpy, scene, "b", [mats["hands"], mats["dup"], mats["nothing"],
+                                           mats["imported_by_sourceio"]])
+    return mats, a, b
+
+
+def test_shading_rebuilds_every_slot_in_place_and_reports(addon, empty_scene, tmp_path):
+    bpy = addon
+    game = make_game(tmp_path)
+    mats, a, b = model_scene(bpy, empty_scene)
+    pointers = {n: m.as_pointer() for n, m in mats.items()}
+    n_materials = len(bpy.data.materials)
+    from source_phong_addon.blender.importer import game_filesystem, shade_objects
+    from source_phong_addon.core.game_materials import MaterialFinder
+
+    entries = shade_objects([a, b], MaterialFinder(game_filesystem(game=game)))
+    got = {(e.object, e.slot): (e.status, e.path, e.via) for e in entries}
+    assert got == {
+        ("a", 0): ("found", "materials/models/vpk/hands.vmt", "search"),
+        ("a", 1): ("found", "materials/models/loose/body.vmt", "engine path"),
+        ("a", 2): ("found", "materials/models/custom/skin.vmt", "$cdmaterials"),
+        ("b", 0): ("found", "materials/models/vpk/hands.vmt", "search"),
+        ("b", 1): ("ambiguous", None, ""),
+        ("b", 2): ("not found", None, ""),
+        ("b", 3): ("found", "materials/models/loose/body.vmt", "engine path"),
+    }
+    assert next(e for e in entries if e.status == "ambiguous").candidates == [
+        "materials/models/a/dup.vmt", "materials/models/b/dup.vmt"]
+    assert len(bpy.data.materials) == n_materials  # nothing new, nothing removed
+    for name, mat in mats.items():
+        assert mat.as_pointer() == pointers[name] and mat.name == name
+        shaded = "Source Phong" in mat.node_tree.nodes if mat.node_tree else False
+        assert shaded == (name not in ("dup", "nothing")), name
+    assert mats["hands"]["other_addon"] == 7
+    assert a.material_slots[0].material == b.material_slots[0].material == mats["hands"]
+    assert mats["hands"]["source_phong_vmt"].endswith("hl2_misc_dir.vpk:materials/models/vpk/hands.vmt")
+    # textures of a VMT inside the VPK come from the VPK: no stand-ins
+    assert not mats["hands"]["source_phong_warnings"]
+    assert_survives(bpy, tmp_path, 4)  # save, reopen: every shaded material and texel
+
+
+def test_shade_operator_on_the_scene_and_from_the_preferences(addon, empty_scene, tmp_path):
+    bpy = addon
+    game = make_game(tmp_path)
+    mats, a, b = model_scene(bpy, empty_scene)
+    assert bpy.ops.object.source_phong_shade_from_game(scope="SCENE", game=str(game)) == {"FINISHED"}
+    assert "Source Phong" in mats["skin"].node_tree.nodes
+    # selected objects only, game folders from the preferences (a folder with gameinfo.txt)
+    for m in mats.values():
+        m.node_tree.nodes.clear() if m.node_tree else None
+    from source_phong_addon.blender.preferences import addon_preferences
+
+    prefs = addon_preferences()
+    if prefs is None:
+        pytest.skip("the add-on's preferences exist only when it is enabled as an add-on")
+    prefs.game_paths = str(game)
+    bpy.context.view_layer.objects.active = a
+    a.select_set(True)
+    assert bpy.ops.object.source_phong_shade_from_game(scope="SELECTED") == {"FINISHED"}
+    assert "Source Phong" in mats["skin"].node_tree.nodes
+    assert "Source Phong" not in mats["imported_by_sourceio"].node_tree.nodes  # b was not selected
+
+
+def test_shade_operator_without_a_game_is_an_error(addon, empty_scene, tmp_path):
+    bpy = addon
+    model_scene(bpy, empty_scene)
+    with pytest.raises(RuntimeError, match="gameinfo.txt"):
+        bpy.ops.object.source_phong_shade_from_game(scope="SCENE", game=str(tmp_path))
+
+
+def test_importing_a_vmt_beside_a_material_of_its_name_reuses_it(addon, empty_scene):
+    bpy = addon
+    mat = bpy.data.materials.new("envmap")
+    obj = _mesh_with_slots(bpy, empty_scene, "o", [mat])
+    pointer = mat.as_pointer()
+    from source_phong_addon.blender.importer import import_vmt
+
+    result = import_vmt(SAMPLE_DIR / "envmap.vmt", lights=[])
+    assert result.material.as_pointer() == pointer and result.updated
+    assert [m.name for m in bpy.data.materials] == ["envmap"]  # no envmap.001
+    assert obj.material_slots[0].material == mat and "Source Phong" in mat.node_tree.nodes
+    # a material of that name imported from another file is left alone
+    other = import_vmt(SAMPLE_DIR / "derived" / "vtf_derived.vmt", lights=[]).material
+    other.name = "rimlight"
+    again = import_vmt(SAMPLE_DIR / "rimlight.vmt", lights=[]).material
+    assert again != other and again.name == "rimlight.001"
+
+
+def test_engine_path_naming(addon, empty_scene):
+    from source_phong_addon.blender.importer import import_vmt
+
+    mat = import_vmt(SAMPLE_DIR / "rimlight.vmt", lights=[], engine_name=True).material
+    assert mat.name == "models/sample/rimlight"
+    assert mat["full_path"] == "models/sample/rimlight"  # SourceIO finds it under its own key
+    assert mat["source_phong_engine_path"] == "materials/models/sample/rimlight.vmt"
