@@ -19,7 +19,7 @@ from typing import IO
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 # In the order the pipeline runs; a command whose module does not exist yet is not offered.
-COMMANDS = ("inspect", "reference", "render", "compare", "report", "import")
+COMMANDS = ("inspect", "reference", "render", "compare", "report", "import", "shade")
 
 
 class UsageError(Exception):

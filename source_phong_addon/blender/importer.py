@@ -382,3 +382,22 @@ def game_filesystem(context: Any = None, game: str | Path | None = None) -> Any:
     if game:
         return GameFileSystem(game=game)
     return GameFileSystem(search_roots(context))
+
+
+def import_from_game(name: str, finder: Any, **kwargs: Any) -> ImportResult:
+    """Import the VMT an engine path (``materials/models/x.vmt``, ``models/x``) or a unique
+    basename names, found through ``finder``'s game file system (loose, custom/ or inside a VPK).
+    Raises ``SourcePhongError`` when it is not found or ambiguous. ``kwargs`` go to ``import_vmt``."""
+    from ..core.errors import SourcePhongError
+    from ..core.game_materials import AMBIGUOUS, FOUND, load_located
+
+    match = finder.find(name)
+    if match.status == AMBIGUOUS:
+        raise SourcePhongError(f"ambiguous: one of {', '.join(match.candidates)}", name)
+    if match.status != FOUND:
+        raise SourcePhongError(f"not found in the game's files (looked for {', '.join(match.tried) or name})", name)
+    prefs = addon_preferences(kwargs.get("context"))
+    profile = kwargs.pop("profile", None) or (prefs.profile if prefs else "sdk2013-mp")
+    material, textures, warnings, key = load_located(finder.fs, match, profile)
+    display = Path(match.located.file) / match.path if match.located.archive else Path(match.located.file)
+    return import_vmt(display, profile=profile, loaded=(material, textures, warnings), key=key, **kwargs)

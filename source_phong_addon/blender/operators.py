@@ -97,6 +97,48 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return {"FINISHED"} if len(failed) < len(paths) else {"CANCELLED"}
 
 
+class SOURCEPHONG_OT_import_engine_path(bpy.types.Operator):
+    """Import a material by its engine path, found through the game's files (folders, VPKs, custom/)"""
+
+    bl_idname = "import_scene.source_phong_engine_path"
+    bl_label = "Import Valve Material by Engine Path"
+    bl_options = {"REGISTER", "UNDO"}
+
+    engine_path: bpy.props.StringProperty(
+        name="Engine path", default="", description="e.g. materials/models/player/hvyweapon/heavy_head_red.vmt",
+    )
+    game: bpy.props.StringProperty(
+        name="Game folder", subtype="DIR_PATH", default="",
+        description="A game folder with gameinfo.txt; empty: the game folders of the add-on preferences",
+    )
+    engine_name: bpy.props.BoolProperty(
+        name="Name by engine path", default=False,
+        description="Name the material models/x/y (as SourceIO and Blender Source Tools do), not by the file's stem",
+    )
+    assign: bpy.props.BoolProperty(name="Assign to selected", default=False,
+                                   description="Put the material in the active slot of the selected mesh objects")
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_props_dialog(self)
+
+    def execute(self, context):
+        from ..core.game_materials import MaterialFinder
+        from .importer import game_filesystem, import_from_game
+
+        if not self.engine_path.strip():
+            self.report({"ERROR"}, "No engine path given")
+            return {"CANCELLED"}
+        try:
+            fs = game_filesystem(context, self.game or None)
+            result = import_from_game(self.engine_path, MaterialFinder(fs), context=context,
+                                      engine_name=self.engine_name, assign=self.assign)
+        except (SourcePhongError, OSError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Imported {result.material.name} from {result.material['source_phong_vmt']}")
+        return {"FINISHED"}
+
+
 class SOURCEPHONG_OT_shade_from_game(bpy.types.Operator):
     """Rebuild each material slot in place from its VMT in the game's files (found by the slot's name)"""
 
@@ -160,6 +202,7 @@ class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
 
 def menu_func_import(self, context):
     self.layout.operator(SOURCEPHONG_OT_import_vmt.bl_idname, text="Valve Material (.vmt)")
+    self.layout.operator(SOURCEPHONG_OT_import_engine_path.bl_idname, text="Valve Material by Engine Path")
 
 
 def menu_func_object(self, context):
@@ -177,4 +220,5 @@ def unregister_hooks() -> None:
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
 
 
-CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_shade_from_game, SOURCEPHONG_FH_vmt]
+CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_import_engine_path, SOURCEPHONG_OT_shade_from_game,
+           SOURCEPHONG_FH_vmt]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import subprocess
 import sys
@@ -17,7 +18,8 @@ HELP = "import VMT files or whole folders into a .blend library (materials, shar
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     # str, not Path: Path("") is ".", which would import the working directory
-    p.add_argument("paths", nargs="+", help="VMT files or folders (searched recursively)")
+    p.add_argument("paths", nargs="+", help="VMT files or folders (searched recursively); with --game or --root "
+                   "also engine paths (materials/models/x.vmt) found through the game's files and VPKs")
     p.add_argument("--out", type=Path, required=True, help="the .blend file to write")
     p.add_argument("--root", action="append", default=[], type=Path, help="extra game/material root (repeatable)")
     p.add_argument("--game", type=Path, help="a game folder with gameinfo.txt")
@@ -51,6 +53,14 @@ def collect(paths: list[Path]) -> list[Path]:
         raise UsageError(str(exc)) from None
 
 
+def engine_names(args: argparse.Namespace) -> list[str]:
+    """The arguments that name a material by engine path, to be found through --game/--root:
+    with a game given, a path that does not exist on disk."""
+    if not (args.game or args.root):
+        return []
+    return [p for p in args.paths if p.strip() and not Path(p).exists()]
+
+
 def shard_of(files: list[Path], k: int, n: int) -> list[Path]:
     """Round-robin shares: stable for a given file list, so a farm's shards never overlap."""
     return [f for i, f in enumerate(files) if i % n == k - 1]
@@ -75,11 +85,14 @@ def run(args: argparse.Namespace) -> int:
     k, n = parse_shard(args.shard)
     if args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
-    files = shard_of(collect(args.paths), k, n)
+    engine = engine_names(args)
+    files = shard_of(collect([p for p in args.paths if p not in engine]), k, n) if len(engine) < len(args.paths) else []
+    if engine and args.jobs > 1:
+        raise UsageError("engine paths are imported with --jobs 1")
     if args.jobs > 1 and len(files) > 1:
         summary = _run_parallel(args, files)
     else:
-        summary = import_files(files, args)
+        summary = import_files(files, args, engine=engine if k == 1 else [])
     text = [f"imported {summary['imported']} of {summary['total']} material(s) into {args.out}",
             f"{summary['warnings']} warning(s), {len(summary['failed'])} failed",
             f"{summary['seconds']:.2f} s ({summary['materials_per_s']:.1f} materials/s)"]
@@ -94,23 +107,32 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK if not summary["failed"] else EXIT_FAILED
 
 
-def import_files(files: list[Path], args: argparse.Namespace) -> dict:
+def import_files(files: list[Path], args: argparse.Namespace, engine: list[str] = ()) -> dict:
     import bpy
 
     from ..blender import images
-    from ..blender.importer import import_vmt, prefetch
+    from ..blender.importer import import_from_game, import_vmt, prefetch
 
     t0 = time.perf_counter()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     failed, warnings, imported, per_file = [], 0, 0, []
     # The next files are read and decoded, and PNGs encoded, on other cores while the nodes are built.
     ahead = prefetch(files, roots=args.root, game=args.game, profile=args.profile)
+    if engine:
+        from ..core.filesystem import GameFileSystem
+        from ..core.game_materials import MaterialFinder
+
+        finder = MaterialFinder(GameFileSystem(roots=args.root, game=args.game))
+        ahead = itertools.chain(ahead, ((name, None) for name in engine))
     with images.batch():
         for i, (path, loading) in enumerate(ahead):
-            progress(i, len(files), path.name, args.quiet)
+            progress(i, len(files) + len(engine), getattr(path, "name", path), args.quiet)
             try:
-                result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
-                                    loaded=loading.result())
+                if loading is None:  # an engine path, found through the game's files (VPKs too)
+                    result = import_from_game(path, finder, profile=args.profile, lights=[])
+                else:
+                    result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
+                                        loaded=loading.result())
             except Exception as exc:  # a batch goes on past a bad file and lists it at the end
                 failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
                 continue
@@ -119,12 +141,12 @@ def import_files(files: list[Path], args: argparse.Namespace) -> dict:
             warnings += len(result.warnings)
             per_file.append({"path": str(path), "material": result.material.name, "warnings": list(result.warnings),
                              "missing_textures": result.missing, "unsupported": list(result.source.unsupported)})
-    progress(len(files), len(files), "", args.quiet)
+    progress(len(files) + len(engine), len(files) + len(engine), "", args.quiet)
     _store_images(args.out, args.textures)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
     seconds = time.perf_counter() - t0
-    return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
+    return {"out": str(args.out), "total": len(files) + len(engine), "imported": imported, "warnings": warnings,
             "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0,
             "files": per_file}
 

@@ -135,3 +135,57 @@ def test_engine_path_naming(addon, empty_scene):
     assert mat.name == "models/sample/rimlight"
     assert mat["full_path"] == "models/sample/rimlight"  # SourceIO finds it under its own key
     assert mat["source_phong_engine_path"] == "materials/models/sample/rimlight.vmt"
+
+
+def test_shade_command_on_a_blend(addon, empty_scene, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    bpy = addon
+    game = make_game(tmp_path)
+    model_scene(bpy, empty_scene)
+    scene = tmp_path / "model.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene))
+    out = tmp_path / "shaded.blend"
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "shade", str(scene), "--game", str(game),
+                          "--out", str(out), "--json"], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    summary = json.loads(run.stdout)
+    assert summary["counts"] == {"found": 5, "ambiguous": 1, "not found": 1}
+    strict = subprocess.run([sys.executable, "-m", "source_phong_addon", "shade", str(scene), "--game", str(game),
+                             "--out", str(tmp_path / "strict.blend"), "--strict"], capture_output=True, text=True,
+                            cwd=REPO, timeout=300)
+    assert strict.returncode == 1 and "one of materials/models/a/dup.vmt" in strict.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    assert "Source Phong" in bpy.data.materials["hands"].node_tree.nodes
+    assert bpy.data.objects["a"].material_slots[0].material == bpy.data.materials["hands"]
+    bad = subprocess.run([sys.executable, "-m", "source_phong_addon", "shade", str(scene), "--game", str(tmp_path),
+                          "--out", str(tmp_path / "x.blend")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert bad.returncode == 2 and "gameinfo.txt" in bad.stderr and not (tmp_path / "x.blend").exists()
+
+
+def test_import_by_engine_path_operator_and_cli(addon, empty_scene, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    bpy = addon
+    game = make_game(tmp_path)
+    res = bpy.ops.import_scene.source_phong_engine_path(engine_path="materials/models/vpk/hands.vmt", game=str(game),
+                                                         engine_name=True)
+    assert res == {"FINISHED"}
+    mat = bpy.data.materials["models/vpk/hands"]
+    assert mat["source_phong_vmt"].endswith("hl2_misc_dir.vpk:materials/models/vpk/hands.vmt")
+    with pytest.raises(RuntimeError, match="not found"):
+        bpy.ops.import_scene.source_phong_engine_path(engine_path="models/vpk/absent", game=str(game))
+    with pytest.raises(RuntimeError, match="ambiguous"):
+        bpy.ops.import_scene.source_phong_engine_path(engine_path="dup", game=str(game))
+    out = tmp_path / "lib.blend"
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", "materials/models/vpk/hands.vmt",
+                          "models/loose/body", str(SAMPLE_DIR / "rimlight.vmt"), "--game", str(game), "--out",
+                          str(out), "--json", "--quiet"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    summary = json.loads(run.stdout)
+    assert run.returncode == 0 and summary["imported"] == 3 == summary["total"], summary["failed"]
+    assert {f["path"] for f in summary["files"]} == {"materials/models/vpk/hands.vmt", "models/loose/body",
+                                                     str(SAMPLE_DIR / "rimlight.vmt")}
