@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -79,6 +80,7 @@ def import_vmt(
     into: Any = None,
     key: str | None = None,
     engine_name: bool = False,
+    reset: bool = False,
 ) -> ImportResult:
     """Import ``path`` as a Source-exact material; raise with a clear message on bad input.
 
@@ -93,7 +95,9 @@ def import_vmt(
     from another file (a model's slot named after the VMT). ``key``: what identifies the file
     when it is not a plain path (a VMT inside a VPK: ``core.game_materials.load_located``).
     ``engine_name``: name a new material by its engine path (``models/x/y``, as SourceIO and
-    Blender Source Tools do) instead of the file's stem.
+    Blender Source Tools do) instead of the file's stem. A rebuild keeps the user's edits since
+    the last build (group inputs set to other values, nodes they added and their links) unless
+    ``reset``.
     """
     context = context or bpy.context
     prefs = addon_preferences(context)
@@ -119,7 +123,8 @@ def import_vmt(
         name = Path(path).stem
 
     target = into or _imported_as(key) or _same_name(name, key)
-    with _building_into(target):
+    edits = _user_edits(target) if target is not None and not reset else None
+    with _building_into(target, edits):
         if mode == "SOURCE":
             mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
         else:
@@ -130,6 +135,8 @@ def import_vmt(
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
     warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
     record(mat, path, material, warnings, key)
+    _record_build(mat, edits.kept if edits is not None else set())
+    _reapply(mat, edits)
     if engine:
         mat["source_phong_engine_path"] = engine
         if "full_path" not in mat:  # SourceIO's name for it: its own lookups find this material
@@ -173,11 +180,93 @@ def _same_name(name: str, key: str) -> Any | None:
     return mat
 
 
+BUILT_KEY = "source_phong_built"  # JSON: the names of the nodes the last build created
+INPUTS_KEY = "source_phong_inputs"  # JSON: the group inputs as that build set them
+_SCENE_INPUTS = ("Light ", "Ambient ")  # fed from the scene's lights and world on every build
+_NODE_PATH = re.compile(r'^nodes\["((?:[^"\\]|\\.)*)"\]')
+
+
+@dataclass
+class _Edits:
+    """What the user changed since the last build: group inputs set to other values, the nodes
+    they added (kept in the tree) and the links between those and the built nodes."""
+
+    inputs: dict[str, Any] = field(default_factory=dict)
+    kept: set[str] = field(default_factory=set)
+    links: list[tuple[str, str, str, str, str, str]] = field(default_factory=list)
+
+
+def _group_inputs(mat: Any) -> dict[str, Any]:
+    """The Source Phong group node's unlinked inputs (not the scene-fed ones), by socket name."""
+    node = mat.node_tree.nodes.get("Source Phong") if mat.node_tree is not None else None
+    if node is None:
+        return {}
+    out: dict[str, Any] = {}
+    for socket in node.inputs:
+        if socket.is_linked or socket.name.startswith(_SCENE_INPUTS) or not hasattr(socket, "default_value"):
+            continue
+        value = socket.default_value
+        out[socket.name] = list(value) if hasattr(value, "__len__") else value
+    return out
+
+
+def _user_edits(mat: Any) -> _Edits | None:
+    """The edits on a material we built before (None when it carries no record of a build)."""
+    try:
+        built = set(json.loads(mat.get(BUILT_KEY, "")))
+        as_built = json.loads(mat.get(INPUTS_KEY, ""))
+    except (TypeError, ValueError):
+        return None
+    if mat.node_tree is None:
+        return None
+    edits = _Edits()
+    edits.inputs = {k: v for k, v in _group_inputs(mat).items() if k in as_built and as_built[k] != v}
+    edits.kept = {n.name for n in mat.node_tree.nodes if n.name not in built}
+    for link in mat.node_tree.links:
+        a, b = link.from_node.name, link.to_node.name
+        if (a in edits.kept) != (b in edits.kept):  # one end is the user's, the other rebuilt
+            edits.links.append((a, link.from_socket.identifier, link.from_socket.name,
+                                b, link.to_socket.identifier, link.to_socket.name))
+    return edits
+
+
+def _socket(sockets: Any, identifier: str, name: str) -> Any | None:
+    for s in sockets:
+        if s.identifier == identifier:
+            return s
+    return sockets.get(name)
+
+
+def _reapply(mat: Any, edits: _Edits | None) -> None:
+    """Put the user's edits back on the rebuilt material (inputs and links that still exist)."""
+    if edits is None:
+        return
+    tree = mat.node_tree
+    node = tree.nodes.get("Source Phong")
+    for name, value in edits.inputs.items():
+        socket = node.inputs.get(name) if node is not None else None
+        if socket is not None and not socket.is_linked:
+            socket.default_value = value
+    for a, a_id, a_name, b, b_id, b_name in edits.links:
+        src, dst = tree.nodes.get(a), tree.nodes.get(b)
+        if src is None or dst is None:
+            continue
+        out, inp = _socket(src.outputs, a_id, a_name), _socket(dst.inputs, b_id, b_name)
+        if out is not None and inp is not None:
+            tree.links.new(out, inp)
+
+
+def _record_build(mat: Any, kept: set[str]) -> None:
+    mat[BUILT_KEY] = json.dumps(sorted(n.name for n in mat.node_tree.nodes if n.name not in kept))
+    mat[INPUTS_KEY] = json.dumps(_group_inputs(mat))
+
+
 @contextmanager
-def _building_into(target: Any | None) -> Iterator[None]:
-    """Inside, the node compiler's ``new_material`` hands out ``target`` (its node tree emptied,
-    its light drivers and our records dropped) instead of a new datablock: a rebuild keeps the
-    material itself, so every user, its name and other add-ons' properties stay."""
+def _building_into(target: Any | None, edits: _Edits | None) -> Iterator[None]:
+    """Inside, the node compiler's ``new_material`` hands out ``target`` instead of a new
+    datablock: a rebuild keeps the material itself, so every user, its name and other add-ons'
+    properties stay. The nodes of the last build and their drivers are removed; with ``edits``
+    the user's own nodes stay (``_reapply`` restores their links and the edited inputs)."""
     if target is None:
         yield
         return
@@ -188,13 +277,21 @@ def _building_into(target: Any | None) -> Iterator[None]:
     def reuse(_name: str) -> tuple[Any, Graph]:
         if target.node_tree is None or bpy.app.version < (5, 0, 0):
             target.use_nodes = True  # deprecated in 5.0, where materials always have a node tree
-        target.node_tree.animation_data_clear()  # drivers of the old light bindings and proxies
-        target.node_tree.nodes.clear()
+        tree = target.node_tree
+        kept = edits.kept if edits is not None else set()
+        anim = tree.animation_data
+        if anim is not None:  # drivers of the old light bindings and proxies
+            for fc in list(anim.drivers):
+                m = _NODE_PATH.match(fc.data_path)
+                if m is None or m.group(1).replace('\\"', '"') not in kept:
+                    anim.drivers.remove(fc)
+        for node in [n for n in tree.nodes if n.name not in kept]:
+            tree.nodes.remove(node)
         for k in [k for k in target.keys() if k.startswith("source_phong_")]:
             del target[k]
         if hasattr(target, "surface_render_method"):
             target.surface_render_method = "DITHERED"  # Blender's default; the build sets BLENDED for alpha
-        return target, Graph(target.node_tree)
+        return target, Graph(tree)
 
     saved = material_mod.new_material, blender_lit.new_material
     material_mod.new_material = blender_lit.new_material = reuse

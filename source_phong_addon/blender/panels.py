@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import bpy
 
@@ -47,24 +48,35 @@ class SOURCEPHONG_OT_reimport(bpy.types.Operator):
     use_strongest: bpy.props.BoolProperty(
         name="Strongest lights", description="Feed the up to 4 strongest lights at the object", default=False
     )
+    reset: bpy.props.BoolProperty(
+        name="Reset edits", default=False,
+        description="Drop edited parameters and added nodes: rebuild from the VMT alone",
+    )
 
     @classmethod
     def poll(cls, context):
         return context.material is not None and "source_phong_vmt" in context.material
 
     def execute(self, context):
-        from .importer import import_vmt, strongest_lights
+        from ..core.errors import SourcePhongError
+        from ..core.game_materials import MaterialFinder
+        from .importer import game_filesystem, import_from_game, import_vmt, strongest_lights
 
         mat = context.material
-        # import_vmt replaces (and removes) this material: copy what we need out of it first
         mode, lights = mat.source_phong.mode, mat.source_phong.chosen_lights()
         path, profile = mat["source_phong_vmt"], mat.get("source_phong_profile")
+        engine = mat.get("source_phong_engine_path")
         if self.use_strongest or not lights:
             origin = context.object.matrix_world.translation if context.object else (0.0, 0.0, 0.0)
             lights = strongest_lights(context.scene, tuple(origin))
         try:
-            result = import_vmt(path, context=context, lights=lights, profile=profile, mode=mode)
-        except Exception as exc:
+            if os.path.isfile(path) or not engine:
+                result = import_vmt(path, context=context, lights=lights, profile=profile, mode=mode,
+                                    into=mat, reset=self.reset)
+            else:  # found in the game's files (inside a VPK): found there again
+                result = import_from_game(engine, MaterialFinder(game_filesystem(context)), context=context,
+                                          lights=lights, profile=profile, mode=mode, into=mat, reset=self.reset)
+        except (SourcePhongError, OSError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         new = result.material.source_phong
@@ -121,6 +133,7 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
 
         row = layout.row()
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
+        row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Reset edits", icon="LOOP_BACK").reset = True
         row.operator("object.source_phong_shade_from_game", icon="MATERIAL")
         for title, key, icon in (("Warnings", "source_phong_warnings", "ERROR"),
                                  ("Unsupported", "source_phong_unsupported", "CANCEL")):
