@@ -24,7 +24,7 @@ import bpy
 from ..core.filesystem import check_vmt_file
 from ..core.ingest import load
 from ..core.params import SourceMaterial
-from .lights import scene_lights, world_ambient
+from .lights import scene_lights, unsupported_lights, world_ambient
 from .nodes.material import build_material
 from .preferences import addon_preferences
 from .proxies import apply_proxies
@@ -114,8 +114,9 @@ def import_vmt(
     if loaded is None:
         loaded = load(path, roots=roots, game=game, profile=profile)
     material, textures, warnings = loaded
+    light_notes: list[str] = []
     if lights is None:
-        lights = scene_lights(scene) if scene is not None else []
+        lights, light_notes = default_lights(context, assign)
     ambient = world_ambient(scene) if scene is not None else None
     engine = engine_path(path)
     name = engine[:-4].removeprefix("materials/") if engine_name and engine else Path(path).stem
@@ -133,7 +134,7 @@ def import_vmt(
             kind = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
             mat = build_blender_lit(material, textures, engine=kind, name=name)
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
-    warnings = warnings + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
+    warnings = warnings + light_notes + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
     record(mat, path, material, warnings, key)
     _record_build(mat, edits.kept if edits is not None else set())
     _reapply(mat, edits)
@@ -144,6 +145,9 @@ def import_vmt(
     mat["source_phong_mode"] = mode
     if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
         mat.source_phong.mode = mode
+        bound = list(lights)[:4] if mode == "SOURCE" else []
+        for i in range(4):  # the panel shows the lights the drivers are bound to
+            setattr(mat.source_phong, f"light_{i}", bound[i] if i < len(bound) else None)
     if asset and mode == "SOURCE":
         from .assets import mark_group_asset
 
@@ -159,6 +163,26 @@ def import_vmt(
         mat.use_fake_user = True
     missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
     return ImportResult(mat, material, warnings, updated=target is not None, missing=missing)
+
+
+def default_lights(context: Any, assign: bool = False) -> tuple[list[Any], list[str]]:
+    """The lights an import feeds, the engine's way (spec §3): the 4 strongest visible point,
+    spot and sun lights at the object (the first selected mesh when assigning, else the world
+    origin), and a line for each light left out (beyond 4, or a kind the engine lacks)."""
+    scene = context.scene
+    if scene is None:
+        return [], []
+    at = (0.0, 0.0, 0.0)
+    if assign:
+        target = next((o for o in context.selected_objects if o.type == "MESH"), None)
+        if target is not None:
+            at = tuple(target.matrix_world.translation)
+    candidates = scene_lights(scene, limit=10_000)
+    chosen = strongest_lights(scene, at) if len(candidates) > 4 else candidates
+    notes = unsupported_lights(scene)
+    notes += [f"light {o.name!r} is left out: the engine feeds at most 4 lights (spec §3), the strongest at "
+              "the object; the rest only reach its ambient cube" for o in candidates if o not in chosen]
+    return chosen, notes
 
 
 def engine_path(path: str | Path) -> str | None:

@@ -26,10 +26,103 @@ def slot_kind(obj: Any) -> str:
     return BLENDER_KINDS[obj.data.type]
 
 
+def light_visible(obj: Any) -> bool:
+    """A light that lights the render: not hidden (render, viewport or in the view layer)."""
+    if obj.hide_render or obj.hide_viewport:
+        return False
+    try:
+        return not obj.hide_get()
+    except RuntimeError:  # not in the current view layer
+        return False
+
+
 def scene_lights(scene: Any, limit: int = 4) -> list[Any]:
-    """The Blender lights that feed the group: up to 4 point/spot/sun lights, by name."""
-    found = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS]
+    """The Blender lights that can feed the group: visible point/spot/sun lights, by name."""
+    found = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS and light_visible(o)]
     return sorted(found, key=lambda o: o.name)[:limit]
+
+
+def unsupported_lights(scene: Any) -> list[str]:
+    """A line for every visible light the engine has no kind for (area lights)."""
+    return [f"light {o.name!r} ({o.data.type.lower()}) is left out: the engine's local lights are point, spot "
+            "and directional (spec §3)" for o in sorted(scene.objects, key=lambda o: o.name)
+            if o.type == "LIGHT" and o.data.type not in BLENDER_KINDS and light_visible(o)]
+
+
+def slot_kinds(group_node: Any) -> list[str]:
+    """The kind each light slot of a built group was specialised for, from its inputs."""
+    inputs = group_node.inputs
+    kinds = []
+    for slot in range(4):
+        if f"Light {slot} Color" not in inputs:
+            break
+        if f"Light {slot} Cone" in inputs:
+            kinds.append("spot")
+        elif f"Light {slot} Position" in inputs:
+            kinds.append("point")
+        else:
+            kinds.append("sun")
+    return kinds
+
+
+_SLOT_INPUTS = ("Color", "Direction", "Position", "Cone")
+
+
+def unbind_slot(group_node: Any, slot: int) -> None:
+    """Drop slot ``slot``'s drivers and darken it: a light that is gone lights nothing."""
+    for what in _SLOT_INPUTS:
+        socket = group_node.inputs.get(f"Light {slot} {what}")
+        if socket is not None:
+            socket.driver_remove("default_value")
+    colour = group_node.inputs[f"Light {slot} Color"]
+    colour.default_value = (0.0, 0.0, 0.0, 1.0)[: len(colour.default_value)]
+
+
+BOUND = "source_phong_light_{}"  # on the group node: the light object slot {} is bound to
+
+
+def bound_lights(group_node: Any) -> list[Any | None]:
+    """The light object each slot is bound to (None: dark, or its light was deleted)."""
+    return [group_node.get(BOUND.format(s)) for s in range(len(slot_kinds(group_node)))]
+
+
+def rebind(group_node: Any, scene: Any, wanted: Sequence[Any] = ()) -> tuple[list[Any | None], list[str]]:
+    """Re-point the group's light slots at the scene's lights without rebuilding anything (the
+    group was specialised for its slots' kinds): a slot keeps its light while that light exists,
+    is visible and still of the slot's kind; a free slot takes a visible unbound light of its
+    kind (``wanted`` first, then the strongest order the caller gave, then by name); a slot
+    left without one goes dark. Returns the light per slot and a line per visible light left out."""
+    kinds = slot_kinds(group_node)
+    visible = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS and light_visible(o)]
+    order = [o for o in wanted if o in visible]
+    order += sorted((o for o in visible if o not in order), key=lambda o: o.name)
+    current = bound_lights(group_node)
+    chosen: list[Any | None] = []
+    for slot, kind in enumerate(kinds):
+        obj = current[slot]
+        keep = obj is not None and obj in visible and slot_kind(obj) == kind and obj not in chosen
+        chosen.append(obj if keep else None)
+    for slot, kind in enumerate(kinds):
+        if chosen[slot] is None:
+            chosen[slot] = next((o for o in order if slot_kind(o) == kind and o not in chosen), None)
+    for slot, obj in enumerate(chosen):
+        if obj is None:
+            if BOUND.format(slot) in group_node:
+                del group_node[BOUND.format(slot)]
+            unbind_slot(group_node, slot)
+        elif obj is not current[slot]:
+            bind_light(group_node, slot, obj)
+    notes = []
+    for o in order:
+        if o in chosen:
+            continue
+        if len(visible) > 4 and len(kinds) == 4:
+            notes.append(f"light {o.name!r} is left out: the engine feeds at most 4 lights (spec §3), the "
+                         "strongest at the object; the rest only reach its ambient cube")
+        else:
+            notes.append(f"light {o.name!r} ({o.data.type.lower()}) has no free {slot_kind(o)} slot in this "
+                         f"material's group (slots: {', '.join(kinds) or 'none'}): Apply lights rebuilds it")
+    return chosen, notes
 
 
 def engine_light(obj: Any) -> core_lights.Light:
@@ -91,6 +184,7 @@ _COS_INNER = (
 
 def bind_light(group_node: Any, slot: int, obj: Any) -> None:
     """Drive ``Light <slot> ...`` inputs of ``group_node`` from light object ``obj``."""
+    group_node[BOUND.format(slot)] = obj  # cleared by Blender when the object is deleted
     kind = slot_kind(obj)
     data = obj.data
     scale = colour_scale(data.type)

@@ -7,7 +7,7 @@ import os
 
 import bpy
 
-from .lights import BLENDER_KINDS
+from .lights import BLENDER_KINDS, slot_kinds
 from .preferences import MODES
 
 MAX_SLOTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
@@ -115,8 +115,13 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
 
         box = layout.box()
         box.label(text="Lights feeding Source-exact (up to 4)", icon="LIGHT")
+        node = _group_node(mat)
+        kinds = slot_kinds(node) if node is not None else []
         for i in range(MAX_SLOTS):
-            box.prop(mat.source_phong, f"light_{i}", text=f"Slot {i + 1}")
+            kind = f" ({kinds[i]})" if i < len(kinds) else " (no slot: Apply lights)"
+            box.prop(mat.source_phong, f"light_{i}", text=f"Slot {i + 1}{kind}")
+        for line in str(mat.get("source_phong_light_notes", "")).splitlines():
+            box.label(text=line, icon="INFO")
         row = box.row()
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Apply lights").use_strongest = False
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Strongest at object").use_strongest = True
@@ -153,10 +158,52 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
 
 CLASSES = [SourcePhongMaterialSettings, SOURCEPHONG_OT_reimport, SOURCEPHONG_PT_material]
 
+_LIGHTS_SEEN: dict[str, tuple] = {}  # scene name -> the light signature last rebound for
+
+
+def _light_signature(scene) -> tuple:
+    from .lights import light_visible
+
+    return tuple((o.as_pointer(), o.name, o.data.type if o.data is not None else "", light_visible(o))
+                 for o in scene.objects if o.type == "LIGHT")
+
+
+def rebind_scene(scene) -> None:
+    """Follow light add / delete / hide / type changes in every Source-exact material: its slots
+    are re-pointed (drivers only, no rebuild, spec §3 at most 4) and the panel's slots updated."""
+    from .lights import rebind
+
+    for mat in bpy.data.materials:
+        node = _group_node(mat)
+        if node is None or mat.get("source_phong_mode", "SOURCE") != "SOURCE" or "source_phong_vmt" not in mat:
+            continue
+        settings = mat.source_phong
+        chosen, notes = rebind(node, scene, wanted=settings.chosen_lights())
+        for i in range(MAX_SLOTS):
+            obj = chosen[i] if i < len(chosen) else None
+            if getattr(settings, f"light_{i}") != obj:
+                setattr(settings, f"light_{i}", obj)
+        text = "\n".join(notes)
+        if mat.get("source_phong_light_notes", "") != text:
+            mat["source_phong_light_notes"] = text
+
+
+@bpy.app.handlers.persistent
+def _on_depsgraph_update(scene, depsgraph=None) -> None:
+    signature = _light_signature(scene)
+    if _LIGHTS_SEEN.get(scene.name) == signature:
+        return  # nothing about the lights changed: the common case, checked cheaply
+    _LIGHTS_SEEN[scene.name] = signature
+    rebind_scene(scene)
+
 
 def register_hooks() -> None:
     bpy.types.Material.source_phong = bpy.props.PointerProperty(type=SourcePhongMaterialSettings)
+    bpy.app.handlers.depsgraph_update_post.append(_on_depsgraph_update)
 
 
 def unregister_hooks() -> None:
+    if _on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
+        bpy.app.handlers.depsgraph_update_post.remove(_on_depsgraph_update)
+    _LIGHTS_SEEN.clear()
     del bpy.types.Material.source_phong
