@@ -24,7 +24,7 @@ import bpy
 from ..core.filesystem import check_vmt_file
 from ..core.ingest import load
 from ..core.params import SourceMaterial
-from .lights import scene_lights, unsupported_lights, world_ambient
+from .lights import scene_lights, unsupported_lights, world_ambient_notes
 from .nodes.material import build_material
 from .preferences import addon_preferences
 from .proxies import apply_proxies
@@ -117,7 +117,8 @@ def import_vmt(
     light_notes: list[str] = []
     if lights is None:
         lights, light_notes = default_lights(context, assign)
-    ambient = world_ambient(scene) if scene is not None else None
+    ambient, world_notes = world_ambient_notes(scene) if scene is not None else (None, [])
+    light_notes += world_notes
     engine = engine_path(path)
     name = engine[:-4].removeprefix("materials/") if engine_name and engine else Path(path).stem
     if len(name) > 63:  # Blender's name limit: the stem then

@@ -211,20 +211,87 @@ def bind_light(group_node: Any, slot: int, obj: Any) -> None:
 
 
 def world_ambient(scene: Any) -> AmbientCube:
-    """A uniform cube of the world's background radiance (a white Lambert surface under a
-    uniform world of radiance Lw shows Lw in both Blender and the engine, spec §2.4)."""
+    """The ambient cube of the scene's world (``world_ambient_notes`` with its notes dropped)."""
+    return world_ambient_notes(scene)[0]
+
+
+def world_ambient_notes(scene: Any) -> tuple[AmbientCube, list[str]]:
+    """The engine's ambient cube for the scene's world, and a line for what it could not follow.
+
+    Each face colour is the world's cosine-weighted radiance about that axis,
+    ``C_d = (1/pi) * integral of L(w) max(0, d.w) dw`` (what a white Lambert surface facing ``d``
+    shows under the world, spec §2.4): a uniform world of radiance Lw gives Lw on every face
+    (Blender and the engine agree there). A Background fed by an Environment Texture (an
+    equirectangular image or HDRI) is integrated texel by texel (``equirect_ambient``); any
+    other linked colour falls back to the world's viewport colour, reported."""
     world = scene.world
     if world is None:
-        return AmbientCube.black()
-    rgb = tuple(world.color)
-    if world.node_tree is not None:
-        for node in world.node_tree.nodes:
-            if node.bl_idname == "ShaderNodeBackground" and not node.inputs["Color"].is_linked:
-                c = node.inputs["Color"].default_value
-                s = node.inputs["Strength"].default_value
-                rgb = (c[0] * s, c[1] * s, c[2] * s)
-                break
-    return AmbientCube.uniform(rgb[:3])
+        return AmbientCube.black(), []
+    rgb = tuple(world.color)[:3]
+    if world.node_tree is None:
+        return AmbientCube.uniform(rgb), []
+    background = next((n for n in world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground"), None)
+    if background is None:
+        return AmbientCube.uniform(rgb), [f"world {world.name!r}: no Background node; the ambient cube uses the "
+                                          "world colour"]
+    strength = float(background.inputs["Strength"].default_value)
+    colour = background.inputs["Color"]
+    if not colour.is_linked:
+        c = colour.default_value
+        return AmbientCube.uniform((c[0] * strength, c[1] * strength, c[2] * strength)), []
+    source = colour.links[0].from_node
+    if source.bl_idname == "ShaderNodeTexEnvironment" and source.image is not None and \
+            source.projection == "EQUIRECTANGULAR":
+        notes = []
+        if source.inputs["Vector"].is_linked:
+            notes.append(f"world {world.name!r}: the environment's mapping (rotation) is not followed; the "
+                         "ambient cube uses the image as unrotated")
+        try:
+            cube = equirect_ambient(image_radiance(source.image), strength)
+        except (ValueError, RuntimeError) as exc:
+            return AmbientCube.uniform(rgb), [f"world {world.name!r}: {exc}; the ambient cube uses the world colour"]
+        return cube, notes
+    return AmbientCube.uniform(rgb), [f"world {world.name!r}: its colour comes from a {source.bl_label} node, "
+                                      "which the ambient cube does not integrate; it uses the world colour"]
+
+
+def image_radiance(image: Any) -> Any:
+    """An image's linear RGB (H, W, 3), row 0 at the bottom as Blender stores it; byte images
+    in sRGB are decoded (their ``pixels`` hold the stored values)."""
+    import numpy as np
+
+    from ..core.model import srgb_to_linear
+
+    w, h = image.size
+    if w == 0 or h == 0:
+        raise ValueError(f"image {image.name!r} has no pixels")
+    px = np.empty(w * h * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(px)
+    px = px.reshape(h, w, image.channels)
+    rgb = px[..., :3] if image.channels >= 3 else np.repeat(px[..., :1], 3, axis=-1)
+    if not image.is_float and image.colorspace_settings.name == "sRGB":
+        rgb = srgb_to_linear(rgb.astype(np.float64))
+    return rgb
+
+
+def equirect_ambient(rgb: Any, strength: float = 1.0) -> AmbientCube:
+    """The six cosine-weighted integrals of an equirectangular radiance image (H, W, 3; row 0 at
+    the bottom, Blender's mapping: u = 0.5 - atan2(y, x) / 2pi, v = 0.5 + latitude / pi), by
+    the midpoint rule over texels (solid angle cos(lat) * 2pi/W * pi/H)."""
+    import numpy as np
+
+    h, w, _ = rgb.shape
+    lat = ((np.arange(h) + 0.5) / h - 0.5) * np.pi
+    phi = (0.5 - (np.arange(w) + 0.5) / w) * 2.0 * np.pi
+    cl, sl = np.cos(lat)[:, None], np.sin(lat)[:, None]
+    x, y, z = cl * np.cos(phi)[None, :], cl * np.sin(phi)[None, :], np.broadcast_to(sl, (h, w))
+    d_omega = cl * (2.0 * np.pi / w) * (np.pi / h)
+    radiance = np.asarray(rgb, dtype=np.float64)
+    faces = []
+    for axis in (x, -x, y, -y, z, -z):  # +X, -X, +Y, -Y, +Z, -Z (AMBIENT_FACES)
+        weight = np.maximum(axis, 0.0) * d_omega / np.pi
+        faces.append(tuple(float(strength * v) for v in np.tensordot(weight, radiance, axes=([0, 1], [0, 1]))))
+    return AmbientCube(tuple(faces))
 
 
 def set_ambient(group_node: Any, cube: AmbientCube) -> None:
