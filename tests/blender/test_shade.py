@@ -189,3 +189,58 @@ def test_import_by_engine_path_operator_and_cli(addon, empty_scene, tmp_path):
     assert run.returncode == 0 and summary["imported"] == 3 == summary["total"], summary["failed"]
     assert {f["path"] for f in summary["files"]} == {"materials/models/vpk/hands.vmt", "models/loose/body",
                                                      str(SAMPLE_DIR / "rimlight.vmt")}
+
+
+CORPUS = Path(__import__("os").environ.get("SOURCE_PHONG_CORPUS", REPO.parent / "shared" / "corpus" / "vmt"))
+
+
+def _corpus_roots() -> list[Path]:
+    return sorted(p for p in CORPUS.iterdir() if (p / "materials").is_dir()) if CORPUS.is_dir() else []
+
+
+@pytest.mark.slow
+def test_corpus_slots_shade_alike_from_folders_and_from_a_vpk(addon, empty_scene, tmp_path):
+    """Every corpus VMT under a game-style root, as a slot named by basename or by engine path:
+    shaded from the loose folders, then from one VPK holding the same files, to the same values."""
+    roots = _corpus_roots()
+    if not roots:
+        pytest.skip("the shared corpus (shared/corpus/vmt beside the repo) is not present")
+    from sourcepp import vpkpp
+
+    from source_phong_addon.blender.importer import shade_objects
+    from source_phong_addon.core.filesystem import GameFileSystem
+    from source_phong_addon.core.game_materials import MaterialFinder
+
+    bpy = addon
+    files = {}  # engine path -> file (the first root wins, as in the search order)
+    for root in roots:
+        for f in sorted((root / "materials").rglob("*")):
+            if f.is_file():
+                files.setdefault(f.relative_to(root).as_posix().lower(), f)
+    vmts = sorted(p for p in files if p.endswith(".vmt"))
+    basenames = [p.rsplit("/", 1)[-1][:-4] for p in vmts]
+    pack = vpkpp.VPK.create(str(tmp_path / "corpus_dir.vpk"))
+    for path, f in files.items():
+        assert pack.add_entry_from_mem(path, f.read_bytes())
+    assert pack.bake()
+
+    results = []
+    for fs in (GameFileSystem(roots), GameFileSystem([tmp_path / "corpus_dir.vpk"])):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        obj = bpy.data.objects.new("model", bpy.data.meshes.new("model"))
+        bpy.context.scene.collection.objects.link(obj)
+        for i, path in enumerate(vmts):  # even slots by basename, odd ones by engine path
+            obj.data.materials.append(bpy.data.materials.new(basenames[i] if i % 2 == 0 else path[10:-4]))
+        entries = shade_objects([obj], MaterialFinder(fs), lights=[])
+        statuses = []
+        for i, e in enumerate(entries):
+            unique = basenames.count(basenames[i]) == 1
+            expect = "found" if (i % 2 == 1 or unique) else "ambiguous"
+            assert e.status == expect, (e.material, e.status, e.error)
+            if e.status == "found":
+                assert e.path == vmts[i]
+                mat = obj.material_slots[i].material
+                statuses.append((vmts[i], mat["source_phong_params"], sorted(mat.node_tree.nodes.keys())))
+        results.append(statuses)
+    assert results[0] == results[1]  # the same materials, whether loose or inside the VPK
+    assert len(results[0]) >= 40
