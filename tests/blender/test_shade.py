@@ -81,26 +81,20 @@ def test_shading_rebuilds_every_slot_in_place_and_reports(addon, empty_scene, tm
     assert_survives(bpy, tmp_path, 4)  # save, reopen: every shaded material and texel
 
 
-def test_shade_operator_on_the_scene_and_from_the_preferences(addon, empty_scene, tmp_path):
+def test_shade_operator_on_the_scene_and_on_the_selection(addon, empty_scene, tmp_path):
+    """(The preferences' game folders are searched in test_preferences_games.py, where the
+    add-on is enabled for real.)"""
     bpy = addon
     game = make_game(tmp_path)
     mats, a, b = model_scene(bpy, empty_scene)
-    assert bpy.ops.object.source_phong_shade_from_game(scope="SCENE", game=str(game)) == {"FINISHED"}
-    assert "Source Phong" in mats["skin"].node_tree.nodes
-    # selected objects only, game folders from the preferences (a folder with gameinfo.txt)
-    for m in mats.values():
-        m.node_tree.nodes.clear() if m.node_tree else None
-    from source_phong_addon.blender.preferences import addon_preferences
-
-    prefs = addon_preferences()
-    if prefs is None:
-        pytest.skip("the add-on's preferences exist only when it is enabled as an add-on")
-    prefs.game_paths = str(game)
-    bpy.context.view_layer.objects.active = a
     a.select_set(True)
-    assert bpy.ops.object.source_phong_shade_from_game(scope="SELECTED") == {"FINISHED"}
+    bpy.context.view_layer.objects.active = a
+    assert bpy.ops.object.source_phong_shade_from_game(scope="SELECTED", game=str(game)) == {"FINISHED"}
     assert "Source Phong" in mats["skin"].node_tree.nodes
-    assert "Source Phong" not in mats["imported_by_sourceio"].node_tree.nodes  # b was not selected
+    untouched = mats["imported_by_sourceio"].node_tree  # None before 5.0: a new material has no tree
+    assert untouched is None or "Source Phong" not in untouched.nodes  # b was not selected
+    assert bpy.ops.object.source_phong_shade_from_game(scope="SCENE", game=str(game)) == {"FINISHED"}
+    assert "Source Phong" in mats["imported_by_sourceio"].node_tree.nodes
 
 
 def test_shade_operator_without_a_game_is_an_error(addon, empty_scene, tmp_path):
