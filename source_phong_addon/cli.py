@@ -109,6 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         with _json_stdout() if getattr(args, "json", False) else contextlib.nullcontext():
             return int(args._run(args))
     except UsageError as exc:
+        if getattr(args, "json", False):  # a pipeline parses stdout whatever happened
+            emit(args, {"error": str(exc), "exit_code": EXIT_USAGE}, "")
         parser.exit(EXIT_USAGE, f"source-phong {args.command}: error: {exc}\n")
     return EXIT_FAILED  # pragma: no cover - parser.exit raises
 

@@ -62,3 +62,11 @@ def test_report_gives_one_json_document(tmp_path):
     doc, _ = run_json("report", "--quick", "--out", str(tmp_path / "rep"), "--materials", "1", "--engine",
                       "cycles", "--resolution", "16", cwd=tmp_path)
     assert "specular_summary" in doc
+
+
+def test_a_usage_error_with_json_is_one_json_document_too(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", str(tmp_path / "missing.vmt"),
+                          "--out", str(tmp_path / "x.blend"), "--json"], capture_output=True, text=True, cwd=tmp_path,
+                         timeout=300)
+    assert run.returncode == 2 and "no such file" in run.stderr
+    assert json.loads(run.stdout) == {"error": f"{tmp_path / 'missing.vmt'}: no such file or folder", "exit_code": 2}
