@@ -310,8 +310,11 @@ def _building_into(target: Any | None, edits: _Edits | None) -> Iterator[None]:
                 m = _NODE_PATH.match(fc.data_path)
                 if m is None or m.group(1).replace('\\"', '"') not in kept:
                     anim.drivers.remove(fc)
-        for node in [n for n in tree.nodes if n.name not in kept]:
-            tree.nodes.remove(node)
+        if kept:
+            for node in [n for n in tree.nodes if n.name not in kept]:
+                tree.nodes.remove(node)
+        else:
+            tree.nodes.clear()  # one call: removing node by node costs a tree update each
         for k in [k for k in target.keys() if k.startswith("source_phong_")]:
             del target[k]
         if hasattr(target, "surface_render_method"):
