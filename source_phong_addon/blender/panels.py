@@ -188,8 +188,22 @@ def rebind_scene(scene) -> None:
             mat["source_phong_light_notes"] = text
 
 
+def _touches_lights(depsgraph) -> bool:
+    """Whether an update may have changed the scene's lights: a light object or datablock, or
+    the scene / a collection (objects added, deleted, hidden). Moving a mesh does not."""
+    for update in depsgraph.updates:
+        block = update.id
+        if isinstance(block, (bpy.types.Light, bpy.types.Collection, bpy.types.Scene)):
+            return True
+        if isinstance(block, bpy.types.Object) and block.type == "LIGHT":
+            return True
+    return False
+
+
 @bpy.app.handlers.persistent
 def _on_depsgraph_update(scene, depsgraph=None) -> None:
+    if depsgraph is not None and scene.name in _LIGHTS_SEEN and not _touches_lights(depsgraph):
+        return
     signature = _light_signature(scene)
     if _LIGHTS_SEEN.get(scene.name) == signature:
         return  # nothing about the lights changed: the common case, checked cheaply
