@@ -64,15 +64,22 @@ def _json_stdout() -> Iterator[None]:
     while the command runs (Blender's, Cycles' and Python's log lines all write to it), and
     ``emit`` writes to the saved descriptor."""
     sys.stdout.flush()
+    try:
+        real = sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation: a StringIO, pytest's capsys
+        real = False
     saved = os.dup(1)
     os.dup2(2, 1)
-    out = os.fdopen(os.dup(saved), "w", encoding="utf-8")
+    # The document goes where stdout went: the process's own (saved) descriptor, or the Python
+    # object an in-process caller put in sys.stdout.
+    out = os.fdopen(os.dup(saved), "w", encoding="utf-8") if real else sys.stdout
     _JSON_OUT.append(out)
     try:
         yield
     finally:
         _JSON_OUT.remove(out)
-        out.close()
+        if real:
+            out.close()
         sys.stdout.flush()
         _flush_c_stdio()  # C printf buffers (Blender's "Info: Saved ...") belong to stderr too
         os.dup2(saved, 1)
@@ -86,6 +93,18 @@ def _flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError, TypeError):  # no C library to reach (Windows): nothing buffered we own
         pass
+
+
+def vmt_argument(path: str | os.PathLike) -> None:
+    """A command's VMT file argument: not a .vmt, empty, binary or not a material is a usage
+    error (exit 2), never read best-effort (core.filesystem.check_vmt_file)."""
+    from .core.errors import SourcePhongError
+    from .core.filesystem import check_vmt_file
+
+    try:
+        check_vmt_file(path)
+    except SourcePhongError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def emit(args: argparse.Namespace, payload: object, text: str) -> None:

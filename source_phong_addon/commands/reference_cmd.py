@@ -114,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
             raise cli.UsageError(f"{name}: no such file: {value}")
     if args.gbuffer and not Path(args.gbuffer).is_file():
         raise cli.UsageError(f"--gbuffer: no such file: {args.gbuffer}")
+    cli.vmt_argument(args.material)
     try:
         summary = reference(args.material, args.scene, args.gbuffer, args.out, roots=args.root, profile=args.profile)
     except (ValueError, RuntimeError, OSError) as exc:

@@ -44,6 +44,8 @@ def check(args: argparse.Namespace) -> None:
         raise cli.UsageError("--resolution must be between 4 and 4096")
     if not Path(args.path).exists():
         raise cli.UsageError(f"no such file or folder: {args.path}")
+    if not Path(args.path).is_dir():
+        cli.vmt_argument(args.path)
 
 
 def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:

@@ -73,3 +73,13 @@ def test_cli_import_of_an_empty_path_exits_2(tmp_path):
                          capture_output=True, text=True, cwd=REPO / "sample_vmts", timeout=300)
     assert run.returncode == 2 and "empty path" in run.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["render", "compare"])
+@pytest.mark.parametrize("case", ["readme", "garbage", "prose"])
+def test_other_commands_refuse_a_file_that_is_not_a_vmt(tmp_path, command, case):
+    path, words = bad_inputs(tmp_path)[case]
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", command, str(path), "--out",
+                          str(tmp_path / "x.exr")], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert run.returncode == 2 and words in run.stderr, run.stderr[-2000:]
+    assert not (tmp_path / "x.exr").exists()
