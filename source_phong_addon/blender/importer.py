@@ -471,7 +471,7 @@ def shade_objects(
                         result = import_vmt(display, context=context, profile=profile, mode=mode, lights=lights,
                                             loaded=(material, textures, warnings), into=mat, key=key)
                         entry.warnings = list(result.warnings)
-                        result.material["source_phong_engine_path"] = match.path
+                        record_search(result.material, finder.fs, match.path)
                     except SourcePhongError as exc:
                         entry.status, entry.error = "failed", str(exc)
                 done[mat.as_pointer()] = entry
@@ -525,4 +525,27 @@ def import_from_game(name: str, finder: Any, **kwargs: Any) -> ImportResult:
     profile = kwargs.pop("profile", None) or (prefs.profile if prefs else "sdk2013-mp")
     material, textures, warnings, key = load_located(finder.fs, match, profile)
     display = Path(match.located.file) / match.path if match.located.archive else Path(match.located.file)
-    return import_vmt(display, profile=profile, loaded=(material, textures, warnings), key=key, **kwargs)
+    result = import_vmt(display, profile=profile, loaded=(material, textures, warnings), key=key, **kwargs)
+    record_search(result.material, finder.fs, match.path)
+    return result
+
+
+SEARCH_KEY = "source_phong_search"  # JSON: the search paths a material was found through
+
+
+def record_search(mat: Any, fs: Any, engine: str) -> None:
+    """Remember where ``mat``'s VMT was found (its engine path and the file system's search
+    paths, in order) so that a re-import finds it again without the preferences."""
+    mat["source_phong_engine_path"] = engine
+    mat[SEARCH_KEY] = json.dumps([m.label for m in fs.mounts])
+
+
+def recorded_filesystem(mat: Any, context: Any = None) -> Any:
+    """The file system ``mat`` was found through (``record_search``), else the preferences'."""
+    from ..core.filesystem import GameFileSystem
+
+    try:
+        roots = json.loads(mat.get(SEARCH_KEY, ""))
+    except (TypeError, ValueError):
+        return game_filesystem(context)
+    return GameFileSystem([r for r in roots if Path(r).exists()])

@@ -60,7 +60,7 @@ class SOURCEPHONG_OT_reimport(bpy.types.Operator):
     def execute(self, context):
         from ..core.errors import SourcePhongError
         from ..core.game_materials import MaterialFinder
-        from .importer import game_filesystem, import_from_game, import_vmt, strongest_lights
+        from .importer import SEARCH_KEY, import_from_game, import_vmt, recorded_filesystem, strongest_lights
 
         mat = context.material
         mode, lights = mat.source_phong.mode, mat.source_phong.chosen_lights()
@@ -70,11 +70,11 @@ class SOURCEPHONG_OT_reimport(bpy.types.Operator):
             origin = context.object.matrix_world.translation if context.object else (0.0, 0.0, 0.0)
             lights = strongest_lights(context.scene, tuple(origin))
         try:
-            if os.path.isfile(path) or not engine:
+            if not engine or (SEARCH_KEY not in mat and os.path.isfile(path)):
                 result = import_vmt(path, context=context, lights=lights, profile=profile, mode=mode,
                                     into=mat, reset=self.reset)
-            else:  # found in the game's files (inside a VPK): found there again
-                result = import_from_game(engine, MaterialFinder(game_filesystem(context)), context=context,
+            else:  # found in the game's files (perhaps inside a VPK): found there again
+                result = import_from_game(engine, MaterialFinder(recorded_filesystem(mat, context)), context=context,
                                           lights=lights, profile=profile, mode=mode, into=mat, reset=self.reset)
         except (SourcePhongError, OSError) as exc:
             self.report({"ERROR"}, str(exc))

@@ -78,6 +78,13 @@ def test_shading_rebuilds_every_slot_in_place_and_reports(addon, empty_scene, tm
     assert mats["hands"]["source_phong_vmt"].endswith("hl2_misc_dir.vpk:materials/models/vpk/hands.vmt")
     # textures of a VMT inside the VPK come from the VPK: no stand-ins
     assert not mats["hands"]["source_phong_warnings"]
+    # the panel's re-import finds a VPK material again through the search paths it was found in
+    hands = mats["hands"]
+    hands.node_tree.nodes["Source Phong"].inputs["Phong Boost"].default_value = 9.0  # an edit, kept
+    with bpy.context.temp_override(material=hands, object=a):
+        assert bpy.ops.material.source_phong_reimport() == {"FINISHED"}
+    assert hands.as_pointer() == pointers["hands"] and not hands["source_phong_warnings"]
+    assert hands.node_tree.nodes["Source Phong"].inputs["Phong Boost"].default_value == 9.0
     assert_survives(bpy, tmp_path, 4)  # save, reopen: every shaded material and texel
 
 
