@@ -521,3 +521,45 @@ def vmt_files(paths: Sequence[str | Path]) -> list[Path]:
         else:
             raise SourcePhongError("no such file or folder", str(p))
     return found
+
+
+# --- Listing what the search paths hold (finding a material by its basename) ----------------
+
+
+def engine_files(fs: GameFileSystem, top: str = "materials", suffix: str = ".vmt") -> list[str]:
+    """The distinct engine paths (lower case, sorted) of every file under ``top/`` ending in
+    ``suffix`` that any mount of ``fs`` holds: loose folders walked, VPK directories listed."""
+    top, suffix = normalise_path(top), suffix.lower()
+    found: set[str] = set()
+    for mount in fs.mounts:
+        found.update(_mount_files(mount, top, suffix))
+    return sorted(found)
+
+
+def _mount_files(mount: _Mount, top: str, suffix: str) -> list[str]:
+    if isinstance(mount, _LooseFolder):
+        if mount.prefix:  # the materials folder itself, serving "materials/..."
+            if not (top + "/").startswith(mount.prefix):
+                return []
+            real = mount._real(top) if top + "/" != mount.prefix else str(mount.base)
+        else:
+            real = mount._real(top)
+        if real is None or not os.path.isdir(real):
+            return []
+        out = []
+        for folder, _dirs, files in os.walk(real):
+            rel = os.path.relpath(folder, real).replace(os.sep, "/").lower()
+            base = top if rel == "." else f"{top}/{rel}"
+            out += [f"{base}/{f.lower()}" for f in files if f.lower().endswith(suffix)]
+        return out
+    if isinstance(mount, _Vpk):
+        pack = mount._open()
+        if pack is None:
+            return []
+        if mount._entries is not None:  # pragma: no cover - srctools fallback
+            names = list(mount._entries)
+        else:
+            names = []
+            pack.run_for_all_entries(lambda path, _entry: names.append(path))
+        return [n.lower() for n in names if n.lower().startswith(top + "/") and n.lower().endswith(suffix)]
+    return []

@@ -16,13 +16,12 @@ textures are looked up in the same search paths).
 
 from __future__ import annotations
 
-import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .filesystem import GameFileSystem, Located, PathEscapeError, _LooseFolder, _Vpk, normalise_path
+from .filesystem import GameFileSystem, Located, PathEscapeError, engine_files, normalise_path
 from .params import SourceMaterial
 from .texture import Texture
 
@@ -71,11 +70,10 @@ class MaterialFinder:
     def index(self) -> dict[str, tuple[str, ...]]:
         """basename (lower case, no .vmt) -> the distinct engine paths of every VMT in the search paths."""
         if self._index is None:
-            found: dict[str, set[str]] = {}
-            for mount in self.fs.mounts:
-                for path in _mount_vmts(mount):
-                    found.setdefault(path.rsplit("/", 1)[-1][:-4], set()).add(path)
-            self._index = {k: tuple(sorted(v)) for k, v in found.items()}
+            found: dict[str, list[str]] = {}
+            for path in engine_files(self.fs, "materials", ".vmt"):  # sorted, distinct
+                found.setdefault(path.rsplit("/", 1)[-1][:-4], []).append(path)
+            self._index = {k: tuple(v) for k, v in found.items()}
         return self._index
 
     def find(self, name: str, cdmaterials: Sequence[str] = ()) -> MaterialMatch:
@@ -110,36 +108,6 @@ class MaterialFinder:
         if len(candidates) > 1:
             return MaterialMatch(name, AMBIGUOUS, candidates=candidates, tried=tuple(tried))
         return MaterialMatch(name, NOT_FOUND, tried=tuple(tried))
-
-
-def _mount_vmts(mount: object) -> list[str]:
-    """Engine paths of the VMTs one mount holds."""
-    if isinstance(mount, _LooseFolder):
-        if mount.prefix:  # the materials folder itself
-            top = str(mount.base)
-        else:
-            real = mount._real("materials")
-            if real is None:
-                return []
-            top = real
-        out = []
-        for folder, _dirs, files in os.walk(top):
-            rel = os.path.relpath(folder, top).replace(os.sep, "/").lower()
-            for f in files:
-                if f.lower().endswith(".vmt"):
-                    out.append(f"materials/{rel}/{f.lower()}" if rel != "." else f"materials/{f.lower()}")
-        return out
-    if isinstance(mount, _Vpk):
-        pack = mount._open()
-        if pack is None:
-            return []
-        if mount._entries is not None:  # pragma: no cover - srctools fallback
-            names = list(mount._entries)
-        else:
-            names = []
-            pack.run_for_all_entries(lambda path, _entry: names.append(path))
-        return [n.lower() for n in names if n.lower().startswith("materials/") and n.lower().endswith(".vmt")]
-    return []
 
 
 def load_located(

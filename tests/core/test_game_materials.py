@@ -109,3 +109,17 @@ def test_a_vmt_inside_a_vpk_loads_with_its_textures(finder):
     assert material.envmap is not None and material.phong
     assert {"base", "bump", "envmap"} <= set(textures)
     assert not any(t.stand_in for t in textures.values()), warnings
+
+
+def test_engine_files_list_loose_folders_vpks_and_a_materials_root(tmp_path):
+    from source_phong_addon.core.filesystem import engine_files
+
+    game = make_game(tmp_path)
+    listed = engine_files(GameFileSystem(game=game))
+    assert listed == sorted(set(listed))
+    assert {"materials/models/vpk/hands.vmt", "materials/models/loose/body.vmt",
+            "materials/models/custom/skin.vmt", "materials/models/a/dup.vmt"} <= set(listed)
+    assert not [p for p in listed if not p.endswith(".vmt")]
+    root = GameFileSystem([game / "materials"])  # a materials folder given as the root itself
+    assert "materials/models/loose/body.vmt" in engine_files(root)
+    assert MaterialFinder(root).find("body").path == "materials/models/loose/body.vmt"
