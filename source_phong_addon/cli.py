@@ -11,20 +11,22 @@ traceback; an interruption as one ``interrupted`` line.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
 import os
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import IO
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 EXIT_SIGINT, EXIT_PIPE, EXIT_SIGTERM = 128 + 2, 128 + 13, 128 + 15
 WORKER_ENV = "SOURCE_PHONG_WORKER"  # set in --jobs workers: the parent reports interruptions
 
 # In the order the pipeline runs; a command whose module does not exist yet is not offered.
-COMMANDS = ("inspect", "reference", "render", "compare", "report", "import")
+COMMANDS = ("inspect", "reference", "render", "compare", "report", "import", "shade")
 
 
 class UsageError(Exception):
@@ -90,6 +92,58 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_JSON_OUT: list[IO[str]] = []  # inside _json_stdout(): the real stdout, where the one JSON document goes
+
+
+@contextlib.contextmanager
+def _json_stdout() -> Iterator[None]:
+    """With --json, stdout holds exactly one JSON document: file descriptor 1 points at stderr
+    while the command runs (Blender's, Cycles' and Python's log lines all write to it), and
+    ``emit`` writes to the saved descriptor."""
+    sys.stdout.flush()
+    try:
+        real = sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation: a StringIO, pytest's capsys
+        real = False
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    # The document goes where stdout went: the process's own (saved) descriptor, or the Python
+    # object an in-process caller put in sys.stdout.
+    out = os.fdopen(os.dup(saved), "w", encoding="utf-8") if real else sys.stdout
+    _JSON_OUT.append(out)
+    try:
+        yield
+    finally:
+        _JSON_OUT.remove(out)
+        if real:
+            out.close()
+        sys.stdout.flush()
+        _flush_c_stdio()  # C printf buffers (Blender's "Info: Saved ...") belong to stderr too
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to reach (Windows): nothing buffered we own
+        pass
+
+
+def vmt_argument(path: str | os.PathLike) -> None:
+    """A command's VMT file argument: not a .vmt, empty, binary or not a material is a usage
+    error (exit 2), never read best-effort (core.filesystem.check_vmt_file)."""
+    from .core.errors import SourcePhongError
+    from .core.filesystem import check_vmt_file
+
+    try:
+        check_vmt_file(path)
+    except SourcePhongError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def emit(args: argparse.Namespace, payload: object, text: str) -> None:
     """Print ``payload`` as JSON with --json, else the human-readable ``text``."""
     if getattr(args, "json", False):
@@ -100,8 +154,10 @@ def emit(args: argparse.Namespace, payload: object, text: str) -> None:
                 payload["warnings"].append(note)
             else:
                 sys.stderr.write(f"source-phong: warning: {note}\n")
-        json.dump(payload, sys.stdout, indent=2, sort_keys=False, default=str, allow_nan=False)
-        sys.stdout.write("\n")
+        out = _JSON_OUT[-1] if _JSON_OUT else sys.stdout
+        json.dump(payload, out, indent=2, sort_keys=False, default=str, allow_nan=False)
+        out.write("\n")
+        out.flush()
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
 
@@ -122,8 +178,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             previous = None
     worker = bool(os.environ.get(WORKER_ENV))
     try:
-        return int(args._run(args))
+        with _json_stdout() if getattr(args, "json", False) else contextlib.nullcontext():
+            return int(args._run(args))
     except UsageError as exc:
+        if getattr(args, "json", False):  # a pipeline parses stdout whatever happened
+            emit(args, {"error": str(exc), "exit_code": EXIT_USAGE}, "")
         parser.exit(EXIT_USAGE, f"source-phong {args.command}: error: {exc}\n")
     except KeyboardInterrupt:
         if not worker:

@@ -26,10 +26,103 @@ def slot_kind(obj: Any) -> str:
     return BLENDER_KINDS[obj.data.type]
 
 
+def light_visible(obj: Any) -> bool:
+    """A light that lights the render: not hidden (render, viewport or in the view layer)."""
+    if obj.hide_render or obj.hide_viewport:
+        return False
+    try:
+        return not obj.hide_get()
+    except RuntimeError:  # not in the current view layer
+        return False
+
+
 def scene_lights(scene: Any, limit: int = 4) -> list[Any]:
-    """The Blender lights that feed the group: up to 4 point/spot/sun lights, by name."""
-    found = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS]
+    """The Blender lights that can feed the group: visible point/spot/sun lights, by name."""
+    found = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS and light_visible(o)]
     return sorted(found, key=lambda o: o.name)[:limit]
+
+
+def unsupported_lights(scene: Any) -> list[str]:
+    """A line for every visible light the engine has no kind for (area lights)."""
+    return [f"light {o.name!r} ({o.data.type.lower()}) is left out: the engine's local lights are point, spot "
+            "and directional (spec §3)" for o in sorted(scene.objects, key=lambda o: o.name)
+            if o.type == "LIGHT" and o.data.type not in BLENDER_KINDS and light_visible(o)]
+
+
+def slot_kinds(group_node: Any) -> list[str]:
+    """The kind each light slot of a built group was specialised for, from its inputs."""
+    inputs = group_node.inputs
+    kinds = []
+    for slot in range(4):
+        if f"Light {slot} Color" not in inputs:
+            break
+        if f"Light {slot} Cone" in inputs:
+            kinds.append("spot")
+        elif f"Light {slot} Position" in inputs:
+            kinds.append("point")
+        else:
+            kinds.append("sun")
+    return kinds
+
+
+_SLOT_INPUTS = ("Color", "Direction", "Position", "Cone")
+
+
+def unbind_slot(group_node: Any, slot: int) -> None:
+    """Drop slot ``slot``'s drivers and darken it: a light that is gone lights nothing."""
+    for what in _SLOT_INPUTS:
+        socket = group_node.inputs.get(f"Light {slot} {what}")
+        if socket is not None:
+            socket.driver_remove("default_value")
+    colour = group_node.inputs[f"Light {slot} Color"]
+    colour.default_value = (0.0, 0.0, 0.0, 1.0)[: len(colour.default_value)]
+
+
+BOUND = "source_phong_light_{}"  # on the group node: the light object slot {} is bound to
+
+
+def bound_lights(group_node: Any) -> list[Any | None]:
+    """The light object each slot is bound to (None: dark, or its light was deleted)."""
+    return [group_node.get(BOUND.format(s)) for s in range(len(slot_kinds(group_node)))]
+
+
+def rebind(group_node: Any, scene: Any, wanted: Sequence[Any] = ()) -> tuple[list[Any | None], list[str]]:
+    """Re-point the group's light slots at the scene's lights without rebuilding anything (the
+    group was specialised for its slots' kinds): a slot keeps its light while that light exists,
+    is visible and still of the slot's kind; a free slot takes a visible unbound light of its
+    kind (``wanted`` first, then the strongest order the caller gave, then by name); a slot
+    left without one goes dark. Returns the light per slot and a line per visible light left out."""
+    kinds = slot_kinds(group_node)
+    visible = [o for o in scene.objects if o.type == "LIGHT" and o.data.type in BLENDER_KINDS and light_visible(o)]
+    order = [o for o in wanted if o in visible]
+    order += sorted((o for o in visible if o not in order), key=lambda o: o.name)
+    current = bound_lights(group_node)
+    chosen: list[Any | None] = []
+    for slot, kind in enumerate(kinds):
+        obj = current[slot]
+        keep = obj is not None and obj in visible and slot_kind(obj) == kind and obj not in chosen
+        chosen.append(obj if keep else None)
+    for slot, kind in enumerate(kinds):
+        if chosen[slot] is None:
+            chosen[slot] = next((o for o in order if slot_kind(o) == kind and o not in chosen), None)
+    for slot, obj in enumerate(chosen):
+        if obj is None:
+            if BOUND.format(slot) in group_node:
+                del group_node[BOUND.format(slot)]
+            unbind_slot(group_node, slot)
+        elif obj is not current[slot]:
+            bind_light(group_node, slot, obj)
+    notes = []
+    for o in order:
+        if o in chosen:
+            continue
+        if len(visible) > 4 and len(kinds) == 4:
+            notes.append(f"light {o.name!r} is left out: the engine feeds at most 4 lights (spec §3), the "
+                         "strongest at the object; the rest only reach its ambient cube")
+        else:
+            notes.append(f"light {o.name!r} ({o.data.type.lower()}) has no free {slot_kind(o)} slot in this "
+                         f"material's group (slots: {', '.join(kinds) or 'none'}): Apply lights rebuilds it")
+    return chosen, notes
 
 
 def engine_light(obj: Any) -> core_lights.Light:
@@ -91,6 +184,7 @@ _COS_INNER = (
 
 def bind_light(group_node: Any, slot: int, obj: Any) -> None:
     """Drive ``Light <slot> ...`` inputs of ``group_node`` from light object ``obj``."""
+    group_node[BOUND.format(slot)] = obj  # cleared by Blender when the object is deleted
     kind = slot_kind(obj)
     data = obj.data
     scale = colour_scale(data.type)
@@ -117,20 +211,87 @@ def bind_light(group_node: Any, slot: int, obj: Any) -> None:
 
 
 def world_ambient(scene: Any) -> AmbientCube:
-    """A uniform cube of the world's background radiance (a white Lambert surface under a
-    uniform world of radiance Lw shows Lw in both Blender and the engine, spec §2.4)."""
+    """The ambient cube of the scene's world (``world_ambient_notes`` with its notes dropped)."""
+    return world_ambient_notes(scene)[0]
+
+
+def world_ambient_notes(scene: Any) -> tuple[AmbientCube, list[str]]:
+    """The engine's ambient cube for the scene's world, and a line for what it could not follow.
+
+    Each face colour is the world's cosine-weighted radiance about that axis,
+    ``C_d = (1/pi) * integral of L(w) max(0, d.w) dw`` (what a white Lambert surface facing ``d``
+    shows under the world, spec §2.4): a uniform world of radiance Lw gives Lw on every face
+    (Blender and the engine agree there). A Background fed by an Environment Texture (an
+    equirectangular image or HDRI) is integrated texel by texel (``equirect_ambient``); any
+    other linked colour falls back to the world's viewport colour, reported."""
     world = scene.world
     if world is None:
-        return AmbientCube.black()
-    rgb = tuple(world.color)
-    if world.node_tree is not None:
-        for node in world.node_tree.nodes:
-            if node.bl_idname == "ShaderNodeBackground" and not node.inputs["Color"].is_linked:
-                c = node.inputs["Color"].default_value
-                s = node.inputs["Strength"].default_value
-                rgb = (c[0] * s, c[1] * s, c[2] * s)
-                break
-    return AmbientCube.uniform(rgb[:3])
+        return AmbientCube.black(), []
+    rgb = tuple(world.color)[:3]
+    if world.node_tree is None:
+        return AmbientCube.uniform(rgb), []
+    background = next((n for n in world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground"), None)
+    if background is None:
+        return AmbientCube.uniform(rgb), [f"world {world.name!r}: no Background node; the ambient cube uses the "
+                                          "world colour"]
+    strength = float(background.inputs["Strength"].default_value)
+    colour = background.inputs["Color"]
+    if not colour.is_linked:
+        c = colour.default_value
+        return AmbientCube.uniform((c[0] * strength, c[1] * strength, c[2] * strength)), []
+    source = colour.links[0].from_node
+    if source.bl_idname == "ShaderNodeTexEnvironment" and source.image is not None and \
+            source.projection == "EQUIRECTANGULAR":
+        notes = []
+        if source.inputs["Vector"].is_linked:
+            notes.append(f"world {world.name!r}: the environment's mapping (rotation) is not followed; the "
+                         "ambient cube uses the image as unrotated")
+        try:
+            cube = equirect_ambient(image_radiance(source.image), strength)
+        except (ValueError, RuntimeError) as exc:
+            return AmbientCube.uniform(rgb), [f"world {world.name!r}: {exc}; the ambient cube uses the world colour"]
+        return cube, notes
+    return AmbientCube.uniform(rgb), [f"world {world.name!r}: its colour comes from a {source.bl_label} node, "
+                                      "which the ambient cube does not integrate; it uses the world colour"]
+
+
+def image_radiance(image: Any) -> Any:
+    """An image's linear RGB (H, W, 3), row 0 at the bottom as Blender stores it; byte images
+    in sRGB are decoded (their ``pixels`` hold the stored values)."""
+    import numpy as np
+
+    from ..core.model import srgb_to_linear
+
+    w, h = image.size
+    if w == 0 or h == 0:
+        raise ValueError(f"image {image.name!r} has no pixels")
+    px = np.empty(w * h * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(px)
+    px = px.reshape(h, w, image.channels)
+    rgb = px[..., :3] if image.channels >= 3 else np.repeat(px[..., :1], 3, axis=-1)
+    if not image.is_float and image.colorspace_settings.name == "sRGB":
+        rgb = srgb_to_linear(rgb.astype(np.float64))
+    return rgb
+
+
+def equirect_ambient(rgb: Any, strength: float = 1.0) -> AmbientCube:
+    """The six cosine-weighted integrals of an equirectangular radiance image (H, W, 3; row 0 at
+    the bottom, Blender's mapping: u = 0.5 - atan2(y, x) / 2pi, v = 0.5 + latitude / pi), by
+    the midpoint rule over texels (solid angle cos(lat) * 2pi/W * pi/H)."""
+    import numpy as np
+
+    h, w, _ = rgb.shape
+    lat = ((np.arange(h) + 0.5) / h - 0.5) * np.pi
+    phi = (0.5 - (np.arange(w) + 0.5) / w) * 2.0 * np.pi
+    cl, sl = np.cos(lat)[:, None], np.sin(lat)[:, None]
+    x, y, z = cl * np.cos(phi)[None, :], cl * np.sin(phi)[None, :], np.broadcast_to(sl, (h, w))
+    d_omega = cl * (2.0 * np.pi / w) * (np.pi / h)
+    radiance = np.asarray(rgb, dtype=np.float64)
+    faces = []
+    for axis in (x, -x, y, -y, z, -z):  # +X, -X, +Y, -Y, +Z, -Z (AMBIENT_FACES)
+        weight = np.maximum(axis, 0.0) * d_omega / np.pi
+        faces.append(tuple(float(strength * v) for v in np.tensordot(weight, radiance, axes=([0, 1], [0, 1]))))
+    return AmbientCube(tuple(faces))
 
 
 def set_ambient(group_node: Any, cube: AmbientCube) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from ..core.errors import SourcePhongError
 from .preferences import MODES, PROFILES
 
 
@@ -45,23 +46,28 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return super().invoke(context, event)
 
     def selected_paths(self) -> list[Path]:
-        """The chosen files; a chosen folder (no file names) means every .vmt below it."""
+        """The chosen files; a chosen folder (no file names) means every .vmt below it. Raises
+        ``SourcePhongError`` for a missing path, a folder without VMTs or a file that is not a VMT:
+        an empty ``directory`` or ``filepath`` is never read as the working directory."""
+        from ..core.filesystem import vmt_files
+
         names = [f.name for f in self.files if f.name]
         if names:
-            return [Path(self.directory, n) for n in names]
-        target = Path(self.filepath) if self.filepath else Path(self.directory)
-        if target.is_dir() or (not target.suffix and Path(self.directory).is_dir()):
-            folder = target if target.is_dir() else Path(self.directory)
-            return sorted(p for p in folder.rglob("*") if p.suffix.lower() == ".vmt" and p.is_file())
-        return [target]
+            if not self.directory:
+                raise SourcePhongError("file names given without their folder")
+            return vmt_files([Path(self.directory, n) for n in names])
+        if self.filepath:
+            return vmt_files([self.filepath])
+        return vmt_files([self.directory])
 
     def execute(self, context):
         from . import images
         from .importer import import_vmt
 
-        paths = self.selected_paths()
-        if not paths:
-            self.report({"WARNING"}, "No .vmt files selected")
+        try:
+            paths = self.selected_paths()
+        except SourcePhongError as exc:
+            self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         wm = context.window_manager
         wm.progress_begin(0, len(paths))
@@ -91,6 +97,96 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
         return {"FINISHED"} if len(failed) < len(paths) else {"CANCELLED"}
 
 
+class SOURCEPHONG_OT_import_engine_path(bpy.types.Operator):
+    """Import a material by its engine path, found through the game's files (folders, VPKs, custom/)"""
+
+    bl_idname = "import_scene.source_phong_engine_path"
+    bl_label = "Import Valve Material by Engine Path"
+    bl_options = {"REGISTER", "UNDO"}
+
+    engine_path: bpy.props.StringProperty(
+        name="Engine path", default="", description="e.g. materials/models/player/hvyweapon/heavy_head_red.vmt",
+    )
+    game: bpy.props.StringProperty(
+        name="Game folder", subtype="DIR_PATH", default="",
+        description="A game folder with gameinfo.txt; empty: the game folders of the add-on preferences",
+    )
+    engine_name: bpy.props.BoolProperty(
+        name="Name by engine path", default=False,
+        description="Name the material models/x/y (as SourceIO and Blender Source Tools do), not by the file's stem",
+    )
+    assign: bpy.props.BoolProperty(name="Assign to selected", default=False,
+                                   description="Put the material in the active slot of the selected mesh objects")
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_props_dialog(self)
+
+    def execute(self, context):
+        from ..core.game_materials import MaterialFinder
+        from .importer import game_filesystem, import_from_game
+
+        if not self.engine_path.strip():
+            self.report({"ERROR"}, "No engine path given")
+            return {"CANCELLED"}
+        try:
+            fs = game_filesystem(context, self.game or None)
+            result = import_from_game(self.engine_path, MaterialFinder(fs), context=context,
+                                      engine_name=self.engine_name, assign=self.assign)
+        except (SourcePhongError, OSError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Imported {result.material.name} from {result.material['source_phong_vmt']}")
+        return {"FINISHED"}
+
+
+class SOURCEPHONG_OT_shade_from_game(bpy.types.Operator):
+    """Rebuild each material slot in place from its VMT in the game's files (found by the slot's name)"""
+
+    bl_idname = "object.source_phong_shade_from_game"
+    bl_label = "Shade from Game Files"
+    bl_options = {"REGISTER", "UNDO"}
+
+    scope: bpy.props.EnumProperty(
+        name="Objects", default="SELECTED",
+        items=(("SELECTED", "Selected", "The selected objects"), ("SCENE", "Whole scene", "Every object of the scene")),
+    )
+    game: bpy.props.StringProperty(
+        name="Game folder", subtype="DIR_PATH", default="",
+        description="A game folder with gameinfo.txt; empty: the game folders of the add-on preferences",
+    )
+
+    def execute(self, context):
+        from ..core.game_materials import FOUND, MaterialFinder
+        from .importer import game_filesystem, shade_objects, shade_summary
+
+        objects = context.selected_objects if self.scope == "SELECTED" else context.scene.objects
+        objects = [o for o in objects if getattr(o, "material_slots", None)]
+        if not objects:
+            self.report({"ERROR"}, "No objects with material slots to shade")
+            return {"CANCELLED"}
+        try:
+            fs = game_filesystem(context, self.game or None)
+        except (SourcePhongError, OSError) as exc:
+            self.report({"ERROR"}, f"Game files: {exc}")
+            return {"CANCELLED"}
+        if not fs.mounts:
+            self.report({"ERROR"}, "No game folder: set one here or in the add-on preferences")
+            return {"CANCELLED"}
+        entries = shade_objects(objects, MaterialFinder(fs), context=context)
+        for e in entries:
+            where = f"{e.object} slot {e.slot + 1} ({e.material or 'empty'})"
+            if e.status == FOUND:
+                self.report({"INFO"}, f"{where}: {e.path} ({e.via})")
+            elif e.status == "ambiguous":
+                self.report({"WARNING"}, f"{where}: ambiguous, one of {', '.join(e.candidates)}")
+            elif e.status != "empty slot":
+                self.report({"WARNING"}, f"{where}: {e.status}{': ' + e.error if e.error else ''}")
+        counts = shade_summary(entries)
+        text = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+        self.report({"INFO"} if counts.get(FOUND) == len(entries) else {"WARNING"}, f"Shaded slots: {text}")
+        return {"FINISHED"} if counts.get(FOUND) else {"CANCELLED"}
+
+
 class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
     """Drop .vmt files into the 3D viewport to import them."""
 
@@ -106,14 +202,23 @@ class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
 
 def menu_func_import(self, context):
     self.layout.operator(SOURCEPHONG_OT_import_vmt.bl_idname, text="Valve Material (.vmt)")
+    self.layout.operator(SOURCEPHONG_OT_import_engine_path.bl_idname, text="Valve Material by Engine Path")
+
+
+def menu_func_object(self, context):
+    self.layout.separator()
+    self.layout.operator(SOURCEPHONG_OT_shade_from_game.bl_idname, icon="MATERIAL")
 
 
 def register_hooks() -> None:
     bpy.types.TOPBAR_MT_file_import.append(menu_func_import)
+    bpy.types.VIEW3D_MT_object.append(menu_func_object)
 
 
 def unregister_hooks() -> None:
+    bpy.types.VIEW3D_MT_object.remove(menu_func_object)
     bpy.types.TOPBAR_MT_file_import.remove(menu_func_import)
 
 
-CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_FH_vmt]
+CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_import_engine_path, SOURCEPHONG_OT_shade_from_game,
+           SOURCEPHONG_FH_vmt]

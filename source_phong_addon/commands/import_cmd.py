@@ -11,6 +11,7 @@ write to. ``--jobs`` is capped at the CPU count; workers die with the parent.
 from __future__ import annotations
 
 import argparse
+import itertools
 import mmap
 import os
 import shutil
@@ -261,7 +262,9 @@ HELP = "import VMT files or whole folders into a .blend library (materials, shar
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("paths", nargs="+", type=Path, help="VMT files or folders (searched recursively)")
+    # str, not Path: Path("") is ".", which would import the working directory
+    p.add_argument("paths", nargs="+", help="VMT files or folders (searched recursively); with --game or --root "
+                   "also engine paths (materials/models/x.vmt) found through the game's files and VPKs")
     p.add_argument("--out", type=Path, required=True, help="the .blend file to write")
     p.add_argument("--root", action="append", default=[], type=Path, help="extra game/material root (repeatable)")
     p.add_argument("--game", type=Path, help="a game folder with gameinfo.txt")
@@ -284,15 +287,23 @@ def parse_shard(text: str) -> tuple[int, int]:
 
 
 def collect(paths: list[Path]) -> list[Path]:
-    found: list[Path] = []
-    for p in paths:
-        if p.is_dir():
-            found += sorted(q for q in p.rglob("*") if q.suffix.lower() == ".vmt" and q.is_file())
-        elif p.is_file():
-            found.append(p)
-        else:
-            raise UsageError(f"{p}: no such file or folder")
-    return found
+    """The VMTs to import; a missing path, a folder without VMTs or a named file that is not a
+    VMT is a usage error (exit 2), never an import of something else (core.filesystem.vmt_files)."""
+    from ..core.errors import SourcePhongError
+    from ..core.filesystem import vmt_files
+
+    try:
+        return vmt_files(paths)
+    except SourcePhongError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def engine_names(args: argparse.Namespace) -> list[str]:
+    """The arguments that name a material by engine path, to be found through --game/--root:
+    with a game given, a path that does not exist on disk."""
+    if not (args.game or args.root):
+        return []
+    return [p for p in args.paths if p.strip() and not Path(p).exists()]
 
 
 def shard_of(files: list[Path], k: int, n: int) -> list[Path]:
@@ -323,51 +334,72 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             sys.stderr.write(f"--jobs {args.jobs} capped at {cpu_count()} (the CPU count)\n")
         args.jobs = cpu_count()
-    all_files = collect(args.paths)
+    engine = engine_names(args)
+    all_files = collect([p for p in args.paths if p not in engine]) if len(engine) < len(args.paths) else []
     check_out(args.out, all_files, args.textures)
     files = shard_of(all_files, k, n)
+    if engine and args.jobs > 1:
+        raise UsageError("engine paths are imported with --jobs 1")
     if args.jobs > 1 and len(files) > 1:
         summary = _run_parallel(args, files)
     else:
-        summary = import_files(files, args)
+        summary = import_files(files, args, engine=engine if k == 1 else [])
     text = [f"imported {summary['imported']} of {summary['total']} material(s) into {args.out}",
             f"{summary['warnings']} warning(s), {len(summary['failed'])} failed",
             f"{summary['seconds']:.2f} s ({summary['materials_per_s']:.1f} materials/s)"]
+    for f in summary["files"]:  # what each file lost on the way: warnings, missing textures, unsupported
+        notes = ([f"warning: {w}" for w in f["warnings"]] + [f"missing texture: {m}" for m in f["missing_textures"]]
+                 + [f"unsupported: {u}" for u in f["unsupported"]])
+        if notes:
+            text.append(f"  {f['path']} ({f['material']}):")
+            text += [f"    {line}" for line in notes]
     text += [f"  FAILED {f['path']}: {f['error']}" for f in summary["failed"]]
     emit(args, summary, "\n".join(text))
     return EXIT_OK if not summary["failed"] else EXIT_FAILED
 
 
-def import_files(files: list[Path], args: argparse.Namespace) -> dict:
+def import_files(files: list[Path], args: argparse.Namespace, engine: list[str] = ()) -> dict:
     import bpy
 
     from ..blender import images
-    from ..blender.importer import import_vmt, prefetch
+    from ..blender.importer import import_from_game, import_vmt, prefetch
 
     t0 = time.perf_counter()
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    failed, warnings, imported = [], 0, 0
+    failed, warnings, imported, per_file = [], 0, 0, []
     # The next files are read and decoded, and PNGs encoded, on other cores while the nodes are built.
     ahead = prefetch(files, roots=args.root, game=args.game, profile=args.profile)
+    if engine:
+        from ..core.filesystem import GameFileSystem
+        from ..core.game_materials import MaterialFinder
+
+        finder = MaterialFinder(GameFileSystem(roots=args.root, game=args.game))
+        ahead = itertools.chain(ahead, ((name, None) for name in engine))
     with images.batch():
         for i, (path, loading) in enumerate(ahead):
-            progress(i, len(files), path.name, args.quiet)
+            progress(i, len(files) + len(engine), getattr(path, "name", path), args.quiet)
             try:
-                result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
-                                    loaded=loading.result())
+                if loading is None:  # an engine path, found through the game's files (VPKs too)
+                    result = import_from_game(path, finder, profile=args.profile, lights=[])
+                else:
+                    result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
+                                        loaded=loading.result())
             except Exception as exc:  # a batch goes on past a bad file and lists it at the end
                 failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
                 continue
             result.material.use_fake_user = True  # a library keeps materials nobody uses yet
             imported += 1
             warnings += len(result.warnings)
+            per_file.append({"path": str(path), "material": result.material.name, "warnings": list(result.warnings),
+                             "missing_textures": result.missing, "unsupported": list(result.source.unsupported)})
             if imported == 1:
                 _stage("batch")
-    progress(len(files), len(files), "", args.quiet)
+    progress(len(files) + len(engine), len(files) + len(engine), "", args.quiet)
     write_outputs(args.out, args.textures)
     seconds = time.perf_counter() - t0
-    return {"out": str(args.out), "total": len(files), "imported": imported, "warnings": warnings,
-            "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0}
+    return {"out": str(args.out), "total": len(files) + len(engine), "imported": imported, "warnings": warnings,
+            "failed": failed, "seconds": seconds, "materials_per_s": imported / seconds if seconds else 0.0,
+            "files": per_file}
 
 
 def _store_images(out: Path, how: str) -> None:
@@ -444,7 +476,10 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         parts = []
         for j, (part, proc) in enumerate(procs):
             out, _ = proc.communicate()
-            summary = json.loads(out[out.index("{"):]) if "{" in out else None
+            try:
+                summary = json.loads(out)  # --json: stdout is exactly one document
+            except ValueError:
+                summary = None
             if summary is None:  # died, not a bad input: its share is unknown, keep the old library
                 how = f"signal {-proc.returncode}" if proc.returncode < 0 else f"exit status {proc.returncode}"
                 raise SourcePhongError(f"worker {j + 1} of {jobs} stopped ({how}); the library was not written",
@@ -469,7 +504,8 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     imported = sum(s["imported"] for s in summaries)
     return {"out": str(args.out), "total": len(files), "imported": imported,
             "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
-            "materials_per_s": imported / seconds if seconds else 0.0}
+            "materials_per_s": imported / seconds if seconds else 0.0,
+            "files": sorted((f for s in summaries for f in s["files"]), key=lambda f: f["path"])}
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the forked child

@@ -34,6 +34,8 @@ def run(args: argparse.Namespace) -> int:
             raise cli.UsageError(f"{name}: no such file: {value}")
     if args.gbuffer and not Path(args.gbuffer).is_file():
         raise cli.UsageError(f"--gbuffer: no such file: {args.gbuffer}")
+    cli.vmt_argument(args.material)
+
     from ..core.reference import reference  # numpy and the model only when the command runs
 
     try:
