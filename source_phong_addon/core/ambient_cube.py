@@ -70,6 +70,6 @@ def sample_ambient_cube(cube: AmbientCube | np.ndarray, n: np.ndarray) -> np.nda
 def mean_colour(cube: AmbientCube | np.ndarray) -> tuple[float, float, float]:
     """The cube averaged over all directions (each face weighs 1/6), for summaries."""
     arr = as_cube_array(cube)
-    return tuple(float(v) for v in arr.mean(axis=0))  # type: ignore[return-value]
+    return vec3(arr.mean(axis=0))
 
 

@@ -29,6 +29,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .errors import SourcePhongError
 
@@ -89,6 +90,7 @@ class Located:
 
 class _Mount:
     label: str
+    prefix: str = ""  # a loose folder restricted to a subtree ("materials/"); "" for the rest
     problems: list[str] = []  # read-only default; mounts that can fail own a list
 
     def find(self, path: str) -> Located | None:  # pragma: no cover - interface
@@ -189,7 +191,8 @@ class _LooseFolder(_Mount):
             return None
 
 
-_PACKS: dict[tuple[str, float], object] = {}  # opened VPK directories, shared like the listings
+# sourcepp's vpkpp.VPK (srctools.vpk.VPK where sourcepp has no wheel): neither has usable stubs
+_PACKS: dict[tuple[str, float], Any] = {}  # opened VPK directories, shared like the listings
 _BROKEN: dict[tuple[str, float], str] = {}  # directories that failed to open: why (not retried)
 _VPK_SIGNATURE = 0x55AA1234
 _VPK_IN_DIR = 0x7FFF  # archive index of entries stored in the _dir file itself
@@ -202,7 +205,7 @@ class _Vpk(_Mount):
     def __init__(self, dir_file: Path) -> None:
         self.file = dir_file
         self.label = str(dir_file)
-        self._pack = None
+        self._pack: Any = None  # vpkpp.VPK or srctools VPK, as in _PACKS
         self._entries: dict[str, str] | None = None  # srctools fallback: lower -> stored name
         self._failed = False
         self._mtime = 0.0
@@ -264,7 +267,7 @@ class _Vpk(_Mount):
         self.problems.clear()
         self._check_header()
 
-    def _open(self):
+    def _open(self) -> Any:
         if self._pack is not None or self._failed:
             return self._pack
         try:
@@ -413,7 +416,7 @@ def _read_gameinfo(gameinfo: Path, problems: list[str]) -> list[tuple[str, str]]
         for block in fsys.children:
             if block.name != "searchpaths" or not block.is_block:
                 continue
-            entries.extend((kv.key, kv.value) for kv in block.children if not kv.is_block)  # type: ignore[misc]
+            entries.extend((kv.key, kv.text) for kv in block.children if kv.text is not None)
         break  # find_key: the first FileSystem block
     return entries
 
@@ -516,9 +519,9 @@ class GameFileSystem:
             self._add(_game_mounts(game, self._problems))
 
     def _add(self, mounts: list[_Mount]) -> None:
-        seen = {(type(m), m.label, getattr(m, "prefix", "")) for m in self.mounts}
+        seen = {(type(m), m.label, m.prefix) for m in self.mounts}
         for m in mounts:
-            key = (type(m), m.label, getattr(m, "prefix", ""))
+            key = (type(m), m.label, m.prefix)
             if key not in seen:
                 seen.add(key)
                 self.mounts.append(m)
@@ -551,7 +554,7 @@ class GameFileSystem:
     @property
     def search_paths(self) -> list[str]:
         """Human-readable search paths, in order."""
-        return [m.label + (f" ({m.prefix}*)" if getattr(m, "prefix", "") else "") for m in self.mounts]
+        return [m.label + (f" ({m.prefix}*)" if m.prefix else "") for m in self.mounts]
 
     def refresh(self) -> None:
         """Forget cached folder listings (after files changed on disk)."""

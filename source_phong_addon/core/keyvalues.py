@@ -101,6 +101,11 @@ class KVNode:
     def children(self) -> list[KVNode]:
         return self.value if isinstance(self.value, list) else []
 
+    @property
+    def text(self) -> str | None:
+        """A leaf's value, None for a block (the counterpart of ``children``)."""
+        return self.value if isinstance(self.value, str) else None
+
     def find(self, name: str) -> KVNode | None:
         """First child called ``name`` (case-insensitive), as ``KeyValues::FindKey``."""
         name = name.lower()
@@ -292,7 +297,7 @@ def _refuse_binary(text: str, path: str) -> None:
 
 def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> None:
     """``RecursiveLoadFromBuffer``: fill ``owner.value`` until its ``}`` or an error."""
-    children: list[KVNode] = owner.value  # type: ignore[assignment]
+    children = owner.children  # owner.value itself: the caller made it a block ([])
     path = toks.path
     ol, oc = toks.linecol(open_pos)
     while True:

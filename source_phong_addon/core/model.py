@@ -63,6 +63,7 @@ from .params import SourceMaterial
 from .sampler import (
     FLT_MAX,
     EnvCube,
+    Rows,
     Sampler,
     Scratch,
     blocks,
@@ -116,7 +117,7 @@ def fresnel4(n_dot_v: np.ndarray) -> np.ndarray:
     return (f * f) ** 2
 
 
-def exponent_from_texel(r: np.ndarray) -> np.ndarray:
+def exponent_from_texel(r: np.ndarray | float) -> np.ndarray:
     """spec §2.5: k = 1 + 149 * R of the exponent texture (raw, 0..1): texel 0 -> 1, 255 -> 150."""
     return 1.0 + 149.0 * np.asarray(r, dtype=np.float64)
 
@@ -127,18 +128,18 @@ SQUARING_MAX = 64  # integer exponents up to this are powered by squaring (a few
 def _power_by_squaring(base: np.ndarray, k: int) -> np.ndarray:
     """base**k for an integer 1 <= k <= SQUARING_MAX by repeated squaring (within ~2 log2(k) ulp of
     np.power, e.g. the default rim exponent 4 is two multiplications); a new array."""
-    result = None
     square = base
-    while True:
-        if k & 1:
-            if result is None:
-                result = square.copy() if square is base else square
-            else:
-                np.multiply(result, square, out=result)
-        k >>= 1
-        if not k:
-            return result
+    while not k & 1:  # the lowest set bit of k starts the product
         square = square * square
+        k >>= 1
+    result = square.copy() if square is base else square
+    k >>= 1
+    while k:
+        square = square * square
+        if k & 1:
+            np.multiply(result, square, out=result)
+        k >>= 1
+    return result
 
 
 def phong_pow(base: np.ndarray, k: np.ndarray | float) -> np.ndarray:
@@ -152,7 +153,7 @@ def phong_pow(base: np.ndarray, k: np.ndarray | float) -> np.ndarray:
         if k >= 0.0:
             return s
         return np.where(base > 0.0, np.minimum(s, FLT_MAX), 0.0)
-    if not (k < 0.0).any():
+    if not np.any(k < 0.0):
         return s
     return np.where((k < 0.0) & (base <= 0.0), 0.0, np.minimum(s, FLT_MAX))
 
@@ -356,7 +357,7 @@ def ambient_cube(cube: np.ndarray, direction: Vec) -> np.ndarray:
 
 
 def diffuse_light(c: ShaderConstants, n_dot_l: np.ndarray, attenuation: np.ndarray, colour: np.ndarray,
-                  lightwarp: Sampler | None, lightwarp_rows: object, scratch: Scratch) -> np.ndarray:
+                  lightwarp: Sampler | None, lightwarp_rows: Rows | None, scratch: Scratch) -> np.ndarray:
     """spec §2.4: one local light's diffuse: half-Lambert h = saturate(0.5 N·L + 0.5) squared, or
     2·lightwarp(h) unsquared; Lambert saturate(N·L) without half-Lambert (spec §0, §6)."""
     if c.half_lambert:
@@ -366,7 +367,7 @@ def diffuse_light(c: ShaderConstants, n_dot_l: np.ndarray, attenuation: np.ndarr
     else:
         h = saturate(n_dot_l.copy())
     if lightwarp is not None:
-        warp = lightwarp(h, rows=lightwarp_rows, scratch=scratch)  # type: ignore[arg-type]
+        warp = lightwarp(h, rows=lightwarp_rows, scratch=scratch)
         lit = colour * (attenuation * 2.0)
         lit *= warp
         return lit

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Literal, overload
 
 from .param_table import FRESNEL_RANGES_DEFAULT, float_default, vec3_default
 
@@ -117,6 +117,10 @@ class ProxySpec:
     params: tuple[tuple[str, str], ...]
     line: int
 
+    @overload
+    def get(self, key: str) -> str | None: ...
+    @overload
+    def get(self, key: str, default: str) -> str: ...
     def get(self, key: str, default: str | None = None) -> str | None:
         for k, v in self.params:
             if k == key:

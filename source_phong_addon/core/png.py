@@ -39,7 +39,7 @@ def encode_png(rgba: np.ndarray, level: int = LEVEL) -> bytes:
     rows = np.zeros((h, 1 + 4 * w), dtype=np.uint8)  # each row: filter byte 0, then the texels
     rows[:, 1:] = rgba.reshape(h, 4 * w)
     header = struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)  # 8 bits, colour type 6 (RGBA)
-    return SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows, level)) + _chunk(b"IEND", b"")
+    return SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows.data, level)) + _chunk(b"IEND", b"")
 
 
 def write_png(path: str | Path, pixels: np.ndarray, level: int = LEVEL) -> Path:

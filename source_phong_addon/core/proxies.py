@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from .errors import SourcePhongError
@@ -84,7 +84,7 @@ def _s(a: Scalar) -> str:
 class _Ops:
     """Arithmetic that folds constants and otherwise writes simple-expression text."""
 
-    def __init__(self, t: Scalar):
+    def __init__(self, t: Scalar) -> None:
         self.t = t
         self.bindings: list[tuple[str, str]] = []
 
@@ -97,37 +97,37 @@ class _Ops:
             return name
         return a
 
-    def _op(self, a: Scalar, b: Scalar, sym: str, f) -> Scalar:
+    def _op(self, a: Scalar, b: Scalar, sym: str, f: Callable[[float, float], float]) -> Scalar:
         if isinstance(a, float) and isinstance(b, float):
             return float(f(a, b))
         return f"({_s(a)} {sym} {_s(b)})"
 
     # identities (x + 0, x * 1, ...) are folded too: shorter drivers, same values
-    def add(self, a, b):
+    def add(self, a: Scalar, b: Scalar) -> Scalar:
         if isinstance(b, float) and b == 0.0:
             return a
         if isinstance(a, float) and a == 0.0:
             return b
         return self._op(a, b, "+", lambda x, y: x + y)
 
-    def sub(self, a, b):
+    def sub(self, a: Scalar, b: Scalar) -> Scalar:
         if isinstance(b, float) and b == 0.0:
             return a
         return self._op(a, b, "-", lambda x, y: x - y)
 
-    def mul(self, a, b):
+    def mul(self, a: Scalar, b: Scalar) -> Scalar:
         if isinstance(b, float) and b == 1.0:
             return a
         if isinstance(a, float) and a == 1.0:
             return b
         return self._op(a, b, "*", lambda x, y: x * y)
 
-    def div(self, a, b):  # callers guard b != 0
+    def div(self, a: Scalar, b: Scalar) -> Scalar:  # callers guard b != 0
         if isinstance(b, float) and b == 1.0:
             return a
         return self._op(a, b, "/", lambda x, y: x / y)
 
-    def cmp(self, a, b, sym: str) -> Scalar:
+    def cmp(self, a: Scalar, b: Scalar, sym: str) -> Scalar:
         ops = {"!=": lambda x, y: x != y, "<": lambda x, y: x < y, ">=": lambda x, y: x >= y,
                ">": lambda x, y: x > y}
         return self._op(a, b, sym, lambda x, y: 1.0 if ops[sym](x, y) else 0.0)
@@ -155,7 +155,7 @@ def _trunc(x: float) -> float:
 
 MIN_SINE_PERIOD = 1e-6
 
-_FUNCS = {
+_FUNCS: Mapping[str, Callable[..., float]] = {
     "sin": math.sin, "cos": math.cos, "floor": math.floor, "trunc": _trunc, "fmod": math.fmod,
     "min": min, "max": max, "abs": abs, "pow": math.pow,
 }
@@ -315,129 +315,152 @@ class _Run:
     def vec(self, text: str, n: int) -> list[Scalar]:
         return self.var(_ref(text)[0]).vec(n)
 
-    # --- proxies ---
+    # --- proxies: one method per engine proxy's OnBind ---
     def run(self, p: ProxySpec) -> bool:
+        """Run one proxy; False when it is not translated or lacks a key it needs (noted)."""
         kind = p.name.lower()
-        o = self.ops
         where = f"{self.m.path}:{p.line}: proxy {p.name}"
-        result = p.get("resultvar")
-        if kind in ("add", "subtract", "multiply", "divide", "selectfirstifnonzero", "equals", "clamp"):
-            s1, s2 = p.get("srcvar1"), p.get("srcvar2")
-            needs2 = kind not in ("equals", "clamp")
-            if not result or not s1 or (needs2 and not s2):
-                self.notes.append(f"{where}: needs resultVar, srcVar1{', srcVar2' if needs2 else ''}: skipped")
-                return False
-            rtype, n = self.result_type(p, [s1] + ([s2] if s2 else []))
-            if kind == "clamp":
-                lo, hi = self.float_input(p, "min", 0.0), self.float_input(p, "max", 1.0)
-                lo, hi = o.fn("min", lo, hi), o.fn("max", lo, hi)  # swapped when min > max
+        if kind in _FUNCTION_PROXIES:
+            return self._function(p, kind, where)
+        steps: dict[str, Callable[[ProxySpec, str], bool]] = {
+            "sine": self._sine,
+            "linearramp": self._linear_ramp,
+            "texturescroll": self._texture_scroll,
+            "animatedtexture": self._animated_texture,
+        }
+        step = steps.get(kind)
+        return step(p, where) if step is not None else False
 
-                def clamp(x):
-                    return o.fn("min", o.fn("max", x, lo), hi)
+    def _function(self, p: ProxySpec, kind: str, where: str) -> bool:
+        """stdproxies' CFunctionProxy family: resultVar = f(srcVar1[, srcVar2]), per component
+        when the result is a vector (ComputeResultType)."""
+        result, s1, s2 = p.get("resultvar"), p.get("srcvar1"), p.get("srcvar2")
+        unary = kind in ("equals", "clamp")
+        if not result or not s1 or (not unary and not s2):
+            self.notes.append(f"{where}: needs resultVar, srcVar1{'' if unary else ', srcVar2'}: skipped")
+            return False
+        srcs = [s1, s2] if s2 else [s1]
+        rtype, n = self.result_type(p, srcs)
+        o = self.ops
+        if kind == "clamp":
+            lo, hi = self.float_input(p, "min", 0.0), self.float_input(p, "max", 1.0)
+            lo, hi = o.fn("min", lo, hi), o.fn("max", lo, hi)  # swapped when min > max
+            self._apply(result, rtype, n, lambda x: o.fn("min", o.fn("max", x, lo), hi), s1)
+        elif kind == "equals":
+            self._apply(result, rtype, n, lambda x: x, s1)
+        elif kind == "selectfirstifnonzero":
+            self._select_first(result, rtype, n, *srcs)
+        else:
+            self._apply(result, rtype, n, self._binop(kind), *srcs)
+        return True
 
-                if rtype == "vector":
-                    self.write_vec(_ref(result)[0], [clamp(x) for x in self.vec(s1, n)])
-                else:
-                    self.write_float(result, clamp(self.read(s1)))
-                return True
-            if kind == "equals":
-                if rtype == "vector":
-                    self.write_vec(_ref(result)[0], self.vec(s1, n))
-                else:
-                    self.write_float(result, self.read(s1))
-                return True
-            if kind == "selectfirstifnonzero":
-                if rtype == "vector":
-                    a, b = [o.bind(c, over=24) for c in self.vec(s1, n)], self.vec(s2, n)
-                    # Vector::IsZero(0.01) looks at x, y, z
-                    nz = o.any_([o.cmp(o.fn("abs", c), 0.01, ">=") for c in (a + [0.0] * 3)[:3]])
-                    self.write_vec(_ref(result)[0], [o.cond(nz, x, y) for x, y in zip(a, b, strict=True)])
-                else:
-                    a, b = o.bind(self.read(s1), over=24), self.read(s2)
-                    self.write_float(result, o.cond(o.cmp(a, 0.0, "!="), a, b))
-                return True
+    def _apply(self, result: str, rtype: str, n: int, f: Callable[..., Scalar], *srcs: str) -> None:
+        """Write ``f`` of the sources: component-wise for a vector result, else of their floats."""
+        if rtype == "vector":
+            columns = [self.vec(s, n) for s in srcs]
+            self.write_vec(_ref(result)[0], [f(*xs) for xs in zip(*columns, strict=True)])
+        else:
+            self.write_float(result, f(*(self.read(s) for s in srcs)))
 
-            def binop(x, y):
-                if kind == "add":
-                    return o.add(x, y)
-                if kind == "subtract":
-                    return o.sub(x, y)
-                if kind == "multiply":
-                    return o.mul(x, y)
-                # Divide: x / y, or x where y == 0 (the float case)
-                if isinstance(y, float):
-                    return o.div(x, y) if y != 0 else x
-                x, y = o.bind(x, over=24), o.bind(y, over=24)
-                return o.cond(o.cmp(y, 0.0, "!="), o.div(x, y), x)
+    def _select_first(self, result: str, rtype: str, n: int, s1: str, s2: str) -> None:
+        """CSelectFirstIfNonZeroProxy: srcVar1 unless it is zero, else srcVar2."""
+        o = self.ops
+        if rtype == "vector":
+            a, b = [o.bind(c, over=24) for c in self.vec(s1, n)], self.vec(s2, n)
+            # Vector::IsZero(0.01) looks at x, y, z
+            nz = o.any_([o.cmp(o.fn("abs", c), 0.01, ">=") for c in (a + [0.0] * 3)[:3]])
+            self.write_vec(_ref(result)[0], [o.cond(nz, x, y) for x, y in zip(a, b, strict=True)])
+        else:
+            x, y = o.bind(self.read(s1), over=24), self.read(s2)
+            self.write_float(result, o.cond(o.cmp(x, 0.0, "!="), x, y))
 
-            if rtype == "vector":
-                a, b = self.vec(s1, n), self.vec(s2, n)
-                self.write_vec(_ref(result)[0], [binop(x, y) for x, y in zip(a, b, strict=True)])
-            else:
-                self.write_float(result, binop(self.read(s1), self.read(s2)))
-            return True
-        t = o.t
-        if kind == "sine":  # stdproxies CSineProxy::OnBind
-            if not result:
-                self.notes.append(f"{where}: no resultVar: skipped")
-                return False
-            period = self.float_input(p, "sineperiod", 1.0)
-            mx, mn = self.float_input(p, "sinemax", 1.0), self.float_input(p, "sinemin", 0.0)
-            off = self.float_input(p, "timeoffset", 0.0)
-            # A period of 0 means 1 in the engine; we also treat |period| < 1e-6 s (far below one
-            # frame, where 2πt/period overflows to inf and sin() to NaN) as 1, so values stay finite.
-            period = o.cond(o.cmp(o.fn("abs", period), MIN_SINE_PERIOD, ">="), period, 1.0)
-            phase = o.div(o.mul(2.0 * math.pi, o.sub(t, off)), period) if not (
-                isinstance(period, float) and period == 0) else 0.0
-            unit = o.add(o.mul(o.fn("sin", phase), 0.5), 0.5)
-            self.write_float(result, o.add(o.mul(o.sub(mx, mn), unit), mn))
-            return True
-        if kind == "linearramp":  # CLinearRampProxy: rate * t + initialValue
-            if not result:
-                self.notes.append(f"{where}: no resultVar: skipped")
-                return False
-            rate, init = self.float_input(p, "rate", 1.0), self.float_input(p, "initialvalue", 0.0)
-            self.write_float(result, o.add(o.mul(rate, t), init))
-            return True
-        if kind == "texturescroll":  # CTextureScrollMaterialProxy::OnBind
-            target = p.get("texturescrollvar")
-            if not target:
-                self.notes.append(f"{where}: no textureScrollVar: skipped")
-                return False
-            rate = self.float_input(p, "texturescrollrate", 1.0)
-            angle = self.float_input(p, "texturescrollangle", 0.0)
-            scale = self.float_input(p, "texturescale", 1.0)
-            rad = o.mul(angle, math.pi / 180.0)
-            # "make sure we are positive" then "in a [0,1] range": x - floor(x) for any sign
-            s_off = o.bind(o.mul(o.mul(t, o.fn("cos", rad)), rate))
-            t_off = o.bind(o.mul(o.mul(t, o.fn("sin", rad)), rate))
-            s_off = o.sub(s_off, o.fn("floor", s_off))
-            t_off = o.sub(t_off, o.fn("floor", t_off))
-            name = _ref(target)[0]
-            if self.var(name).kind == "matrix" or name.endswith("transform"):
-                self._store(name, Var("matrix", (o.bind(scale), o.bind(s_off), o.bind(t_off))))
-            else:
-                self.write_vec(name, [s_off, t_off, 0.0])
-            return True
-        if kind == "animatedtexture":  # CBaseAnimatedTextureProxy::OnBind (start time 0)
-            tex, frame_var = p.get("animatedtexturevar"), p.get("animatedtextureframenumvar")
-            if not tex or not frame_var:
-                self.notes.append(f"{where}: needs animatedTextureVar and animatedTextureFrameNumVar: skipped")
-                return False
-            n = self.frame_counts.get(_ref(tex)[0])
-            if not n:
-                self.notes.append(f"{where}: {tex} has no loaded frames: skipped")
-                return False
-            raw_rate = p.get("animatedtextureframerate")
-            m = _NUM.match(raw_rate) if raw_rate is not None else None
-            rate = float(m.group(0)) if m else 15.0  # KeyValues::GetFloat, default 15
-            nowrap = p.get("animationnowrap", "0").strip() not in ("", "0")
-            frame = o.fn("trunc", o.mul(rate, o.fn("max", t, 0.0)))  # (int)(rate * deltaTime)
-            frame = o.fn("min", frame, float(n - 1)) if nowrap else o.fn("fmod", frame, float(n))
-            name = _ref(frame_var)[0]
-            self._store(name, Var("float", (o.bind(frame),)))  # SetIntValue
-            return True
-        return False
+    def _binop(self, kind: str) -> Callable[[Scalar, Scalar], Scalar]:
+        """Add, Subtract, Multiply or Divide on two scalars."""
+        o = self.ops
+        if kind == "add":
+            return o.add
+        if kind == "subtract":
+            return o.sub
+        if kind == "multiply":
+            return o.mul
+
+        def divide(x: Scalar, y: Scalar) -> Scalar:  # x / y, or x where y == 0 (the float case)
+            if isinstance(y, float):
+                return o.div(x, y) if y != 0 else x
+            x, y = o.bind(x, over=24), o.bind(y, over=24)
+            return o.cond(o.cmp(y, 0.0, "!="), o.div(x, y), x)
+
+        return divide
+
+    def _sine(self, p: ProxySpec, where: str) -> bool:  # stdproxies CSineProxy::OnBind
+        o, t, result = self.ops, self.ops.t, p.get("resultvar")
+        if not result:
+            self.notes.append(f"{where}: no resultVar: skipped")
+            return False
+        period = self.float_input(p, "sineperiod", 1.0)
+        mx, mn = self.float_input(p, "sinemax", 1.0), self.float_input(p, "sinemin", 0.0)
+        off = self.float_input(p, "timeoffset", 0.0)
+        # A period of 0 means 1 in the engine; we also treat |period| < 1e-6 s (far below one
+        # frame, where 2πt/period overflows to inf and sin() to NaN) as 1, so values stay finite.
+        period = o.cond(o.cmp(o.fn("abs", period), MIN_SINE_PERIOD, ">="), period, 1.0)
+        phase = o.div(o.mul(2.0 * math.pi, o.sub(t, off)), period) if not (
+            isinstance(period, float) and period == 0) else 0.0
+        unit = o.add(o.mul(o.fn("sin", phase), 0.5), 0.5)
+        self.write_float(result, o.add(o.mul(o.sub(mx, mn), unit), mn))
+        return True
+
+    def _linear_ramp(self, p: ProxySpec, where: str) -> bool:  # CLinearRampProxy: rate * t + initialValue
+        o, result = self.ops, p.get("resultvar")
+        if not result:
+            self.notes.append(f"{where}: no resultVar: skipped")
+            return False
+        rate, init = self.float_input(p, "rate", 1.0), self.float_input(p, "initialvalue", 0.0)
+        self.write_float(result, o.add(o.mul(rate, o.t), init))
+        return True
+
+    def _texture_scroll(self, p: ProxySpec, where: str) -> bool:  # CTextureScrollMaterialProxy::OnBind
+        o, t, target = self.ops, self.ops.t, p.get("texturescrollvar")
+        if not target:
+            self.notes.append(f"{where}: no textureScrollVar: skipped")
+            return False
+        rate = self.float_input(p, "texturescrollrate", 1.0)
+        angle = self.float_input(p, "texturescrollangle", 0.0)
+        scale = self.float_input(p, "texturescale", 1.0)
+        rad = o.mul(angle, math.pi / 180.0)
+        # "make sure we are positive" then "in a [0,1] range": x - floor(x) for any sign
+        s_off = o.bind(o.mul(o.mul(t, o.fn("cos", rad)), rate))
+        t_off = o.bind(o.mul(o.mul(t, o.fn("sin", rad)), rate))
+        s_off = o.sub(s_off, o.fn("floor", s_off))
+        t_off = o.sub(t_off, o.fn("floor", t_off))
+        name = _ref(target)[0]
+        if self.var(name).kind == "matrix" or name.endswith("transform"):
+            self._store(name, Var("matrix", (o.bind(scale), o.bind(s_off), o.bind(t_off))))
+        else:
+            self.write_vec(name, [s_off, t_off, 0.0])
+        return True
+
+    def _animated_texture(self, p: ProxySpec, where: str) -> bool:
+        """CBaseAnimatedTextureProxy::OnBind (start time 0)."""
+        o = self.ops
+        tex, frame_var = p.get("animatedtexturevar"), p.get("animatedtextureframenumvar")
+        if not tex or not frame_var:
+            self.notes.append(f"{where}: needs animatedTextureVar and animatedTextureFrameNumVar: skipped")
+            return False
+        count = self.frame_counts.get(_ref(tex)[0])
+        if not count:
+            self.notes.append(f"{where}: {tex} has no loaded frames: skipped")
+            return False
+        raw_rate = p.get("animatedtextureframerate")
+        m = _NUM.match(raw_rate) if raw_rate is not None else None
+        rate = float(m.group(0)) if m else 15.0  # KeyValues::GetFloat, default 15
+        nowrap = p.get("animationnowrap", "0").strip() not in ("", "0")
+        frame = o.fn("trunc", o.mul(rate, o.fn("max", o.t, 0.0)))  # (int)(rate * deltaTime)
+        frame = o.fn("min", frame, float(count - 1)) if nowrap else o.fn("fmod", frame, float(count))
+        self._store(_ref(frame_var)[0], Var("float", (o.bind(frame),)))  # SetIntValue
+        return True
+
+
+_FUNCTION_PROXIES = ("add", "subtract", "multiply", "divide", "selectfirstifnonzero", "equals", "clamp")
 
 
 def run_chain(material: SourceMaterial, t: Scalar, frame_counts: Mapping[str, int] = {}) -> Chain:
@@ -487,7 +510,7 @@ def evaluate(material: SourceMaterial, t: float, frame_counts: Mapping[str, int]
     return run_chain(material, float(t), frame_counts).values
 
 
-def eval_expr(expr: Scalar, frame: float, bindings: list[tuple[str, str]] = ()) -> float:
+def eval_expr(expr: Scalar, frame: float, bindings: Sequence[tuple[str, str]] = ()) -> float:
     """Evaluate a translated expression as Blender would (for tests and the CLI)."""
     if isinstance(expr, float):
         return expr
@@ -535,7 +558,8 @@ def targets(material: SourceMaterial, chain: Chain, t: Scalar) -> Targets:
     o.bindings = list(chain.bindings)
     vals, notes = chain.values, list(chain.notes)
     inputs: dict[str, tuple[Scalar, ...]] = {}
-    transforms, frames = {}, {}
+    transforms: dict[str, tuple[Scalar, Scalar, Scalar]] = {}
+    frames: dict[str, Scalar] = {}
     for name in chain.written:
         v = vals[name]
         if name in _SCALAR_INPUTS:
@@ -556,7 +580,8 @@ def targets(material: SourceMaterial, chain: Chain, t: Scalar) -> Targets:
             c2 = (vals.get("$color2") or _Run(material, o, {})._initial("$color2")).vec(3)
             inputs["Color"] = tuple(o.bind(gamma_table_expr(o, o.mul(a, b))) for a, b in zip(c1, c2, strict=True))
         elif name in TRANSFORM_VARS and v.kind == "matrix":
-            transforms[TRANSFORM_VARS[name]] = v.comps  # type: ignore[assignment]
+            scale, s_off, t_off = v.comps  # a matrix var is (scale, s offset, t offset)
+            transforms[TRANSFORM_VARS[name]] = (scale, s_off, t_off)
         elif name in FRAME_VARS:
             frames[FRAME_VARS[name]] = v.float_value()
         elif name.startswith("$"):

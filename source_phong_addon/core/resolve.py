@@ -654,22 +654,20 @@ def apply_texture_rules(material: SourceMaterial, textures: Mapping[str, Texture
         return material
     note = "cleared: the base texture is opaque (spec §2.9)"
     params = dict(material.params)
-    changes: dict[str, object] = {}
     warnings = list(material.warnings)
-    si = material.selfillum
+    selfillum = si = material.selfillum
     if si is not None and not si.fresnel and not material.has("selfillummask"):
-        changes["selfillum"] = None
+        selfillum = None
         params["$selfillum"] = Param(0.0, note)
         warnings.append("$selfillum is cleared: the base texture has no alpha and there is no $selfillumfresnel "
                         "or $selfillummask (spec §2.9)")
     bae = params.get("$basealphaenvmapmask")
     if bae is not None and bae.source != note and bae.value not in (0.0, "0"):
         params["$basealphaenvmapmask"] = Param(0.0, note)
-    if params == dict(material.params) and not changes:
+    if params == dict(material.params) and selfillum is si:
         return material
-    changes["params"] = MappingProxyType(params)
-    changes["warnings"] = tuple(dict.fromkeys(warnings))
-    return replace(material, **changes)  # type: ignore[arg-type]
+    return replace(material, selfillum=selfillum, params=MappingProxyType(params),
+                   warnings=tuple(dict.fromkeys(warnings)))
 
 
 def read_material(

@@ -21,9 +21,7 @@ from .texture import Texture
 
 FLT_MAX = float(np.finfo(np.float32).max)
 TEXEL_MAX = 1e30  # texels are kept within ±1e30 so the float32 bilinear filter cannot overflow
-
-EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray]
-
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray]  # the v half of a lookup: top, bottom row offsets, weight
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """spec §2.14: base textures are read through the sampler's sRGB decode (piecewise curve,
@@ -171,7 +169,7 @@ class Sampler:
             return np.clip(i, 0, n - 1)
         return np.bitwise_and(i, n - 1) if n & (n - 1) == 0 else np.mod(i, n)
 
-    def rows(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def rows(self, v: np.ndarray) -> Rows | None:
         """The v half of a lookup (top and bottom row offsets, weight), to share between lookups
         at the same v (the phong warp's v = 1 - F is the same for every light); None for 1 row."""
         if self.h == 1 or self.constant is not None:
@@ -210,7 +208,7 @@ class Sampler:
         return self._wrap(xi, self.w, False), fx
 
     def __call__(self, u: np.ndarray, v: np.ndarray | None = None,
-                 rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 rows: Rows | None = None,
                  offset: np.ndarray | int = 0, scratch: Scratch | None = None) -> np.ndarray:
         """Texels (channels, n) float32 at Blender UVs; ``rows`` from :meth:`rows` replaces ``v``;
         ``offset`` (table rows) picks an image among several stacked in one table (cube faces)."""
@@ -350,6 +348,10 @@ class PreparedCube:
         return self.samplers[i]
 
 
+# six face images, a direction -> colour callable, or faces already prepared (prepare_cube)
+EnvCube = Sequence[np.ndarray] | Callable[[np.ndarray], np.ndarray] | PreparedCube
+
+
 def sample_cube(cube: EnvCube, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Linear RGB (3, n) of an envmap cube along directions (x, y, z).
 
@@ -415,8 +417,8 @@ def gather_rows(flat: np.ndarray, sel: Selection) -> np.ndarray:
     return flat[sel] if isinstance(sel, slice) else np.take(flat, sel, axis=0)
 
 
-def scatter_rows(full: np.ndarray, sel: Selection, part: np.ndarray, scratch: Scratch) -> None:
-    """Write a (3, n) block into rows ``sel`` of a flat (count, 3) float64 output.
+def scatter_rows(full: np.ndarray, sel: Selection, part: np.ndarray | Sequence[np.ndarray], scratch: Scratch) -> None:
+    """Write a (3, n) block (or its three rows) into rows ``sel`` of a flat (count, 3) float64 output.
 
     Component by component: a (3, n) -> (n, 3) copy in one go runs 3-element inner loops;
     scattered rows go as 24-byte items (np.put), much faster than fancy assignment."""

@@ -178,9 +178,11 @@ def scene_from_dict(data: Any, where: str = "scene") -> Scene:
     projection = str(cam.get("projection", "perspective"))
     if projection not in ("perspective", "orthographic"):
         raise ValueError(f"{where}: camera.projection: expected 'perspective' or 'orthographic', got {projection!r}")
+    position = vec3(_vec(cam["position"], 3, f"{where}: camera.position"))
+    qw, qx, qy, qz = _vec(cam.get("rotation", (1, 0, 0, 0)), 4, f"{where}: camera.rotation")
     camera = Camera(
-        position=_vec(cam["position"], 3, f"{where}: camera.position"),  # type: ignore[arg-type]
-        rotation=_vec(cam.get("rotation", (1, 0, 0, 0)), 4, f"{where}: camera.rotation"),  # type: ignore[arg-type]
+        position=position,
+        rotation=(qw, qx, qy, qz),
         projection=projection,
         fov=_vec([cam.get("fov", Camera.fov)], 1, f"{where}: camera.fov")[0],
         sensor_fit=str(cam.get("sensor_fit", "AUTO")),

@@ -32,7 +32,7 @@ from .model_constants import _finite, _finite3, alpha_blends, alpha_test_referen
 from .params import SourceMaterial
 from .sampler import EnvCube, Sampler, envmap_from_textures, finite_texture, prepare_cube, sample_cube_texels
 from .texture import Texture
-from .vectors import dot, normalize
+from .vectors import Vec, dot, normalize
 
 TERMS = ("diffuse", "specular", "rim", "envmap", "selfillum")
 GREY = (0.299, 0.587, 0.114)  # the shader's greyscale weights for $envmapsaturation
@@ -61,13 +61,12 @@ def _detail(material: SourceMaterial, tex: dict[str, Texture],
     return constants, tint
 
 
-def _envmap(material: SourceMaterial, cube: EnvCube, normal: tuple[np.ndarray, ...], to_eye: tuple[np.ndarray, ...],
-            w: list[str]) -> np.ndarray:
+def _envmap(material: SourceMaterial, cube: EnvCube, normal: Vec, to_eye: Vec, w: list[str]) -> np.ndarray:
     """ENV_MAP_SCALE * texCUBE(R) * $envmaptint, contrast, saturation; (3, n)."""
     e = material.envmap
     assert e is not None
-    n_dot_e = dot(normal, to_eye)  # type: ignore[arg-type]
-    n_dot_n = dot(normal, normal)  # type: ignore[arg-type]
+    n_dot_e = dot(normal, to_eye)
+    n_dot_n = dot(normal, normal)
     r = [2.0 * normal[i] * n_dot_e - to_eye[i] * n_dot_n for i in range(3)]
     env = np.asarray(sample_cube_texels(cube, r[0], r[1], r[2]), dtype=np.float64)
     env = env * _finite(e.scale, 1.0, "ENV_MAP_SCALE", w)
@@ -150,7 +149,7 @@ def evaluate(material: SourceMaterial, textures: Mapping[str, Texture], gbuffer:
     if material.envmap is not None and cube is not None:
         p = flat["position"][index]
         to_eye = (eye[0] - p[:, 0], eye[1] - p[:, 1], eye[2] - p[:, 2])
-        env = _envmap(material, cube if callable(cube) else prepare_cube(cube),  # type: ignore[arg-type]
+        env = _envmap(material, cube if callable(cube) else prepare_cube(cube),
                       (nx, ny, nz), to_eye, w)
     out_rgb = np.zeros((count, 3))
     out_rgb[index] = (lit + env).T

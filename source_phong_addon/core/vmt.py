@@ -131,7 +131,7 @@ FALLBACK_ORDER: tuple[tuple[str, Callable[[Profile], bool]], ...] = (
 def fallback_block(root: KVNode, profile: Profile) -> KVNode | None:
     """The one fallback block the engine applies: ``X`` or ``<shader>_X``, first match in order."""
     shader = root.key.lower()
-    names = {}
+    names: dict[str, KVNode] = {}
     for child in root.children:
         names.setdefault(child.key.lower(), child)
     for suffix, applies in FALLBACK_ORDER:
@@ -542,11 +542,12 @@ def _expand_patch(root: KVNode, loader: _Loader, start: str) -> tuple[KVNode, tu
             if found is not None and found.is_block:
                 _merge_keyvalues(found, acc)
         inc = current.find("include")
-        if inc is None or inc.is_block or not inc.value.strip():
+        target = (inc.text or "").strip() if inc is not None else ""
+        if inc is None or not target:
             raise VMTIncludeError(
                 current.file, current.line, current.column, "an 'include' key naming the material to patch"
             )
-        data, norm = loader.read_include(inc.value.strip(), inc, "patched material")
+        data, norm = loader.read_include(target, inc, "patched material")
         if norm in chain:
             raise VMTIncludeError(
                 inc.file, inc.line, inc.column, "a patch include chain without a cycle", " -> ".join([*chain, norm])
@@ -585,7 +586,8 @@ def evaluate(
         entries.extend((n, fb.key) for n in fb.children)
     entries.extend((n, None) for n in root.children)
     for node, block in entries:
-        if node.is_block:
+        text = node.text
+        if text is None:
             continue  # blocks are not variables (fallback blocks, Proxies, stray sections)
         key = node.key
         q = key.find("?")
@@ -599,7 +601,7 @@ def evaluate(
             if skip:
                 continue
         if key.startswith("%"):
-            mat.tool_keys.setdefault(key.lower(), node.value)  # editor/compile keys: tools only
+            mat.tool_keys.setdefault(key.lower(), text)  # editor/compile keys: tools only
             continue
         name = key[q + 1 :].strip(" \t").lower()
         if name in MATERIAL_FLAGS:
@@ -608,9 +610,9 @@ def evaluate(
                 if not (old.block and not block):
                     warn(f"{node.where}: flag {key!r} multiply defined; the first ({old.source}) wins")
                 continue
-            value, _ = parse_value(node.value)
+            value, _ = parse_value(text)
             if value is None:
-                value = VarValue(node.value, "string", (0.0,) * 4, 1, 0)
+                value = VarValue(text, "string", (0.0,) * 4, 1, 0)
             mat.flags[name] = EffectiveVar(name, value, node, block, prefix)
             continue
         old = mat.vars.get(name)
@@ -618,7 +620,7 @@ def evaluate(
             if not (old.block and not block):
                 warn(f"{node.where}: {key!r} multiply defined; the first ({old.source}) wins")
             continue
-        value, problem = parse_value(node.value)
+        value, problem = parse_value(text)
         if problem:
             warn(f"{node.where}: {key}: {problem}")
         if value is None:
@@ -630,8 +632,8 @@ def evaluate(
         for p in proxies.children:
             params: dict[str, str] = {}
             for kv in p.children:
-                if not kv.is_block:
-                    params.setdefault(kv.key.lower(), kv.value)
+                if kv.text is not None:
+                    params.setdefault(kv.key.lower(), kv.text)
             out.append(Proxy(p.key, params, p.line, p.is_block))
         mat.proxies = tuple(out)
     if suppressed:

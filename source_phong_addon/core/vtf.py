@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SourcePhongError
-from .params import ColourSpace
+from .params import ColourSpace, vec3
 from .texture import Texture
 
 __all__ = [
@@ -335,7 +335,7 @@ def read_header(data: bytes, path: str = "<vtf>") -> VTFHeader:
         flags=flags,
         frames=frames,
         first_frame=first_frame,
-        reflectivity=tuple(float(x) for x in reflectivity),  # type: ignore[arg-type]
+        reflectivity=vec3(reflectivity),
         bumpmap_scale=float(bumpmap_scale),
         format_id=fmt_id,
         mip_count=mips,
