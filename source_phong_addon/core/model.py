@@ -52,13 +52,7 @@ from .ambient_cube import AmbientCube, as_cube_array, sample_components
 from .detail import detail_combine, detail_post_lighting, detail_uv
 from .gbuffer import GBuffer, ModelResult, covered_pixels, flatten
 from .lights import Light, light_vectors
-from .model_constants import (
-    ShaderConstants,
-    constant_exponent,
-    needs_exponent_texture,
-    shader_constants,
-    uv_lookups,
-)
+from .model_constants import ShaderConstants, constant_exponent, needs_exponent_texture, shader_constants, uv_lookups
 from .params import SourceMaterial
 from .sampler import (
     FLT_MAX,

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .detail import DETAIL_MODES, DetailConstants
-from .params import SourceMaterial
+from .params import SourceMaterial, reads_exponent_texture, uniform_exponent
 from .sampler import FLT_MAX
 from .texture import Texture
 
@@ -246,24 +246,18 @@ def shader_constants(material: SourceMaterial, textures: Mapping[str, Texture]) 
 
 
 def constant_exponent(c: ShaderConstants) -> float | None:
-    """k when it does not depend on the exponent texture (spec §2.5), else None."""
-    if c.fast:
-        # spec §1.2: k = max(c11.w, 0); c11.w = $phongexponent if > 0, the factor (MP) if set, else -1
-        if c.exp_source in ("fastpath", "constant"):
-            return max(c.exp_value, 0.0)
-        if c.exp_source == "factor":
-            return max(c.exp_factor, 0.0)
-        return 0.0
-    if c.exp_source == "constant" or (c.exp_source == "fastpath" and c.exp_value > 0.0):
-        return c.exp_value
-    return None
+    """k when it does not depend on the exponent texel (params.uniform_exponent), else None.
+
+    Unlike SourceMaterial.constant_exponent, a missing exponent texture still gives None: the
+    model samples the engine's white stand-in like a texture (R = 1 exactly, so the same k)."""
+    return uniform_exponent(c.exp_source, c.exp_value, c.exp_factor, c.fast, True)
 
 
 def needs_exponent_texture(c: ShaderConstants) -> bool:
-    """The shader reads the exponent texture: for k (spec §2.5), the albedo tint's e.g (§2.6) or
-    the rim mask's e.a (§2.10); never in FASTPATH (spec §1.2)."""
-    return not c.fast and "exponent" in c.roles and (
-        c.exp_source in ("texture", "factor") or c.tint is None or c.rim_ctl != 0.0)
+    """The shader reads the bound exponent texture (params.reads_exponent_texture); ``c.tint``
+    is None for the albedo tint, negative $phongtint red included (spec §2.6)."""
+    return reads_exponent_texture(constant_exponent(c), c.fast, "exponent" in c.roles, c.tint is None,
+                                  c.rim_ctl != 0.0)
 
 
 def uv_lookups(c: ShaderConstants) -> tuple[str, ...]:

@@ -67,6 +67,35 @@ class Exponent:
     factor: float = 0.0  # $phongexponentfactor (MP only); 0 = off
 
 
+# spec §2.5 with §1.2: the one rule for the Phong exponent k. SourceMaterial calls it with the
+# resolved values, core/model_constants with the same values made finite (NaN and inf replaced).
+@overload
+def uniform_exponent(source: str, value: float, factor: float, fastpath: bool, texture: Literal[False]) -> float: ...
+@overload
+def uniform_exponent(source: str, value: float, factor: float, fastpath: bool, texture: bool) -> float | None: ...
+def uniform_exponent(source: str, value: float, factor: float, fastpath: bool, texture: bool) -> float | None:
+    """k when one value serves every texel, else None: k is then 1 + 149·R (or 1 + factor·R with
+    the MP $phongexponentfactor) of the exponent texture's red channel. ``texture``: k may come
+    from an exponent texture; without one the white stand-in (R = 1) gives 1 + factor or 150.
+    FASTPATH (spec §1.2): k = max(c11.w, 0), c11.w = $phongexponent if > 0, else the factor if
+    set, else -1 (so 0)."""
+    if fastpath:
+        if source in ("fastpath", "constant"):
+            return max(value, 0.0)
+        return max(factor, 0.0) if source == "factor" else 0.0
+    if source == "constant" or (source == "fastpath" and value > 0.0):
+        return value
+    if texture:
+        return None
+    return 1.0 + factor if source == "factor" and factor != 0.0 else 150.0
+
+
+def reads_exponent_texture(k: float | None, fastpath: bool, texture: bool, albedo_tint: bool, rim_mask: bool) -> bool:
+    """The shader reads the exponent texture (spec §1.2, §2.5, §2.6, §2.10): never in FASTPATH;
+    otherwise, when one is bound, for k (``k`` None), the albedo tint (its G) or the rim mask (its A)."""
+    return not fastpath and texture and (k is None or albedo_tint or rim_mask)
+
+
 @dataclass(frozen=True)
 class Rim:
     """spec §2.10: rim light constants (all default when rim is off)."""
@@ -173,23 +202,23 @@ class SourceMaterial:
 
     def constant_exponent(self) -> float | None:
         """The Phong exponent k when it is one value for the whole material, else None (it then
-        comes from the exponent texture's red channel per texel). spec §2.5: FASTPATH max(c, 0);
-        a constant $phongexponent; without an exponent texture the white stand-in gives
-        1 + factor (MP $phongexponentfactor) or 150."""
+        comes from the exponent texture's red channel per texel): :func:`uniform_exponent`."""
         e = self.exponent
-        if self.fastpath or e.source in ("fastpath", "constant"):
-            return e.value
-        if self.has("exponent"):
-            return None
-        return 1.0 + e.factor if e.source == "factor" else 150.0
+        return uniform_exponent(e.source, e.value, e.factor, self.fastpath, self.has("exponent"))
+
+    def stand_in_exponent(self) -> float:
+        """k with the white stand-in (R = 1) in place of any exponent texture: the value of a
+        Phong Exponent input that a texture, when bound, overrides."""
+        e = self.exponent
+        return uniform_exponent(e.source, e.value, e.factor, self.fastpath, False)
 
     @property
     def samples_exponent_texture(self) -> bool:
-        """The exponent texture is read (spec §1.2, §2.5, §2.6, §2.10): not in FASTPATH, and for
-        k (texture or factor exponent), the albedo tint (its G) or the rim mask (its A)."""
-        if self.fastpath or not self.has("exponent"):
-            return False
-        return self.constant_exponent() is None or self.tint is None or self.rim.mask != 0.0
+        """The exponent texture is read: :func:`reads_exponent_texture` (a negative $phongtint red
+        selects the albedo tint, spec §2.6)."""
+        albedo_tint = self.tint is None or self.tint[0] < 0.0
+        return reads_exponent_texture(self.constant_exponent(), self.fastpath, self.has("exponent"), albedo_tint,
+                                      self.rim.mask != 0.0)
 
     @property
     def mask_source(self) -> str:

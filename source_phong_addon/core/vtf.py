@@ -232,99 +232,32 @@ def _faces(flags: int, minor: int) -> int:
 
 
 def read_header(data: bytes, path: str = "<vtf>") -> VTFHeader:
-    """Validate a VTF's header against its length; raise ``VTFError`` naming the first problem."""
+    """Validate a VTF's header against its length; raise ``VTFError`` naming the first problem.
+
+    In the order the engine's loader reads it: signature and version, the image fields, the
+    low-res thumbnail, the resource dictionary (7.3+), then the length of the image data."""
     n = len(data)
-
-    def fail(reason: str) -> VTFError:
-        return VTFError(path, reason)
-
-    if n < 4 or data[:4] != b"VTF\0":
-        raise fail(f"bad signature {bytes(data[:4])!r} (expected b'VTF\\x00')")
-    if n < 64:
-        raise fail(f"truncated header: {n} bytes, a VTF header is at least 64")
-    major, minor, header_size = struct.unpack_from("<III", data, 4)
-    if major != 7 or not 0 <= minor <= 5:
-        raise fail(f"version {major}.{minor} is not supported (expected 7.0-7.5)")
-    min_header = 64 if minor < 2 else 80
-    if minor >= 3:
-        min_header = 80  # + 8 per resource, checked below
-    if not min_header <= header_size <= MAX_HEADER:
-        raise fail(f"header size {header_size} is outside {min_header}..{MAX_HEADER} for 7.{minor}")
-    if header_size > n:
-        raise fail(f"header size {header_size} is larger than the file ({n} bytes)")
+    major, minor, header_size = _check_version(data, path)
     width, height, flags, frames, first_frame = struct.unpack_from("<HHIHH", data, 16)
     reflectivity = struct.unpack_from("<3f", data, 32)
     (bumpmap_scale,) = struct.unpack_from("<f", data, 48)
     fmt_id, mips, low_fmt_id, low_w, low_h = struct.unpack_from("<iBiBB", data, 52)
     depth = struct.unpack_from("<H", data, 63)[0] if minor >= 2 else 1
-
-    if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
-        raise fail(f"image size {width}x{height} is outside 1..{MAX_SIZE}")
-    if fmt_id not in FORMATS:
-        raise fail(f"unknown image format id {fmt_id}")
+    depth, faces = _check_image(path, minor, width, height, flags, frames, fmt_id, mips, depth)
+    low_bytes = _low_res_bytes(path, low_fmt_id, low_w, low_h)
     fmt = FORMATS[fmt_id]
-    if frames < 1:
-        raise fail("frame count is 0")
-    depth = max(depth, 1)  # 7.2+ writers store 0 for "flat" (as srctools and vtfpp read it)
-    if depth > MAX_SIZE:
-        raise fail(f"depth {depth} is outside 1..{MAX_SIZE}")
-    faces = _faces(flags, minor)
-    if faces > 1 and depth > 1:
-        raise fail("a cubemap cannot also be a volume texture (depth > 1)")
-    max_mips = max(width, height, depth).bit_length()  # floor(log2) + 1
-    if not 1 <= mips <= max_mips:
-        raise fail(f"mip count {mips} is outside 1..{max_mips} for {width}x{height}")
-    no_low = low_fmt_id in _NO_LOW_RES
-    if not no_low and low_fmt_id not in FORMATS:
-        raise fail(f"unknown low-res image format id {low_fmt_id}")
-    if not no_low and not (low_w <= 16 and low_h <= 16):
-        raise fail(f"low-res image {low_w}x{low_h} is larger than 16x16")
-    low_bytes = 0
-    if not no_low and low_w and low_h:
-        low_bytes = _image_bytes(FORMATS[low_fmt_id], low_w, low_h)
-
     high_bytes = _high_res_bytes(fmt, width, height, depth, mips, frames, faces)
-    resources: list[tuple[bytes, int, int]] = []
+    resources: tuple[tuple[bytes, int, int], ...] = ()
     if minor < 3:
         high_off = header_size + low_bytes
     else:
-        (num_res,) = struct.unpack_from("<I", data, 68)
-        if num_res > MAX_RESOURCES:
-            raise fail(f"{num_res} resources (at most {MAX_RESOURCES})")
-        if 80 + 8 * num_res > header_size:
-            raise fail(f"{num_res} resources do not fit in the header size {header_size}")
-        high_off = low_off = -1
-        seen: set[bytes] = set()
-        for i in range(num_res):
-            tag, rflags, value = struct.unpack_from("<3sBI", data, 80 + 8 * i)
-            if tag in seen:
-                raise fail(f"duplicate resource {tag!r}")
-            seen.add(tag)
-            resources.append((tag, rflags, value))
-            if tag == _TAG_HIGH_RES:
-                high_off = value
-            elif tag == _TAG_LOW_RES:
-                low_off = value
-            elif not rflags & _RES_NO_DATA:
-                if value < header_size or value + 4 > n:
-                    raise fail(f"resource {tag!r} at offset {value} lies outside the file ({n} bytes)")
-                (size,) = struct.unpack_from("<I", data, value)
-                if value + 4 + size > n:
-                    raise fail(f"resource {tag!r} claims {size} bytes at {value}; the file has {n}")
-        if high_off < 0:
-            raise fail("no high-resolution image resource")
-        if low_bytes:
-            if low_off < 0:
-                raise fail("a low-res format is set but there is no low-res image resource")
-            if low_off < header_size or low_off + low_bytes > n:
-                raise fail(f"low-res image ({low_bytes} bytes at {low_off}) lies outside the file ({n})")
-        if high_off < header_size:
-            raise fail(f"image data offset {high_off} lies inside the header ({header_size} bytes)")
+        high_off, resources = _read_resources(data, path, header_size, low_bytes)
     if high_off + high_bytes > n:
-        raise fail(
+        raise VTFError(
+            path,
             f"data shorter than the header claims: {fmt.name} {width}x{height}, {mips} mips, "
             f"{frames} frames, {faces} faces, depth {depth} need {high_bytes} bytes at offset "
-            f"{high_off}, the file has {n - high_off if n > high_off else 0}"
+            f"{high_off}, the file has {n - high_off if n > high_off else 0}",
         )
     return VTFHeader(
         path=path,
@@ -345,8 +278,102 @@ def read_header(data: bytes, path: str = "<vtf>") -> VTFHeader:
         depth=depth,
         faces=faces,
         high_res_offset=high_off,
-        resources=tuple(resources),
+        resources=resources,
     )
+
+
+def _check_version(data: bytes, path: str) -> tuple[int, int, int]:
+    """Signature, version 7.0-7.5 and a header size that fits the file: (major, minor, size)."""
+    n = len(data)
+    if n < 4 or data[:4] != b"VTF\0":
+        raise VTFError(path, f"bad signature {bytes(data[:4])!r} (expected b'VTF\\x00')")
+    if n < 64:
+        raise VTFError(path, f"truncated header: {n} bytes, a VTF header is at least 64")
+    major, minor, header_size = struct.unpack_from("<III", data, 4)
+    if major != 7 or not 0 <= minor <= 5:
+        raise VTFError(path, f"version {major}.{minor} is not supported (expected 7.0-7.5)")
+    min_header = 64 if minor < 2 else 80
+    if minor >= 3:
+        min_header = 80  # + 8 per resource, checked with the resources
+    if not min_header <= header_size <= MAX_HEADER:
+        raise VTFError(path, f"header size {header_size} is outside {min_header}..{MAX_HEADER} for 7.{minor}")
+    if header_size > n:
+        raise VTFError(path, f"header size {header_size} is larger than the file ({n} bytes)")
+    return major, minor, header_size
+
+
+def _check_image(path: str, minor: int, width: int, height: int, flags: int, frames: int, fmt_id: int,
+                 mips: int, depth: int) -> tuple[int, int]:
+    """The high-res image fields: size, format, frames, depth, faces, mip count; (depth, faces)."""
+    if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
+        raise VTFError(path, f"image size {width}x{height} is outside 1..{MAX_SIZE}")
+    if fmt_id not in FORMATS:
+        raise VTFError(path, f"unknown image format id {fmt_id}")
+    if frames < 1:
+        raise VTFError(path, "frame count is 0")
+    depth = max(depth, 1)  # 7.2+ writers store 0 for "flat" (as srctools and vtfpp read it)
+    if depth > MAX_SIZE:
+        raise VTFError(path, f"depth {depth} is outside 1..{MAX_SIZE}")
+    faces = _faces(flags, minor)
+    if faces > 1 and depth > 1:
+        raise VTFError(path, "a cubemap cannot also be a volume texture (depth > 1)")
+    max_mips = max(width, height, depth).bit_length()  # floor(log2) + 1
+    if not 1 <= mips <= max_mips:
+        raise VTFError(path, f"mip count {mips} is outside 1..{max_mips} for {width}x{height}")
+    return depth, faces
+
+
+def _low_res_bytes(path: str, low_fmt_id: int, low_w: int, low_h: int) -> int:
+    """Bytes of the low-res thumbnail (0 when there is none), after checking its format and size."""
+    if low_fmt_id in _NO_LOW_RES:
+        return 0
+    if low_fmt_id not in FORMATS:
+        raise VTFError(path, f"unknown low-res image format id {low_fmt_id}")
+    if not (low_w <= 16 and low_h <= 16):
+        raise VTFError(path, f"low-res image {low_w}x{low_h} is larger than 16x16")
+    return _image_bytes(FORMATS[low_fmt_id], low_w, low_h) if low_w and low_h else 0
+
+
+def _read_resources(
+    data: bytes, path: str, header_size: int, low_bytes: int
+) -> tuple[int, tuple[tuple[bytes, int, int], ...]]:
+    """The 7.3+ resource dictionary: (offset of the high-res image, every (tag, flags, value)).
+    Each resource with data must lie inside the file; the images must lie past the header."""
+    n = len(data)
+    (num_res,) = struct.unpack_from("<I", data, 68)
+    if num_res > MAX_RESOURCES:
+        raise VTFError(path, f"{num_res} resources (at most {MAX_RESOURCES})")
+    if 80 + 8 * num_res > header_size:
+        raise VTFError(path, f"{num_res} resources do not fit in the header size {header_size}")
+    high_off = low_off = -1
+    resources: list[tuple[bytes, int, int]] = []
+    seen: set[bytes] = set()
+    for i in range(num_res):
+        tag, rflags, value = struct.unpack_from("<3sBI", data, 80 + 8 * i)
+        if tag in seen:
+            raise VTFError(path, f"duplicate resource {tag!r}")
+        seen.add(tag)
+        resources.append((tag, rflags, value))
+        if tag == _TAG_HIGH_RES:
+            high_off = value
+        elif tag == _TAG_LOW_RES:
+            low_off = value
+        elif not rflags & _RES_NO_DATA:
+            if value < header_size or value + 4 > n:
+                raise VTFError(path, f"resource {tag!r} at offset {value} lies outside the file ({n} bytes)")
+            (size,) = struct.unpack_from("<I", data, value)
+            if value + 4 + size > n:
+                raise VTFError(path, f"resource {tag!r} claims {size} bytes at {value}; the file has {n}")
+    if high_off < 0:
+        raise VTFError(path, "no high-resolution image resource")
+    if low_bytes:
+        if low_off < 0:
+            raise VTFError(path, "a low-res format is set but there is no low-res image resource")
+        if low_off < header_size or low_off + low_bytes > n:
+            raise VTFError(path, f"low-res image ({low_bytes} bytes at {low_off}) lies outside the file ({n})")
+    if high_off < header_size:
+        raise VTFError(path, f"image data offset {high_off} lies inside the header ({header_size} bytes)")
+    return high_off, tuple(resources)
 
 
 def check_decoded_size(path: str, width: int, height: int, frames: int = 1, faces: int = 1) -> int:

@@ -91,3 +91,31 @@ def test_constant_exponent_and_the_exponent_texture_rule():
     assert _m(bump + '"$phongexponentfactor" "9"').constant_exponent() == 10.0  # 1 + factor * 1
     fast = _m('"$basetexture" "b" "$phong" "1" "$basemapalphaphongmask" "1" "$phongexponent" "7"')
     assert fast.fastpath and fast.constant_exponent() == 7.0 and not fast.samples_exponent_texture
+
+
+def test_the_material_and_the_model_share_one_exponent_rule():
+    """params.uniform_exponent / reads_exponent_texture serve both: with every texture bound the
+    model's constants give the material's answers; without an exponent texture the material folds
+    the white stand-in into a constant (stand_in_exponent) where the model samples it."""
+    import numpy as np
+
+    from source_phong_addon.core.model_constants import constant_exponent, needs_exponent_texture, shader_constants
+    from source_phong_addon.core.texture import Texture
+
+    bump = '"$basetexture" "b" "$bumpmap" "n" "$phong" "1" "$phongexponenttexture" "e" '
+    bodies = ["", '"$phongexponent" "20"', '"$phongexponentfactor" "9"', '"$phongtint" "[-1 0 0]"',
+              '"$phongexponent" "20" "$rimlight" "1" "$rimmask" "1"', '"$basemapalphaphongmask" "1"',
+              '"$basemapalphaphongmask" "1" "$phongexponent" "7"',
+              '"$basemapalphaphongmask" "1" "$phongexponentfactor" "3"']
+    for body in bodies:
+        for profile in ("sdk2013-sp", "sdk2013-mp"):
+            m = _m(bump + body, profile=profile)
+            tex = {role: Texture(f"t/{role}", role, slot.colour_space, np.ones((1, 1, 1, 4), np.float32))
+                   for role, slot in m.textures.items()}
+            c = shader_constants(m, tex)
+            assert constant_exponent(c) == m.constant_exponent(), (body, profile)
+            assert needs_exponent_texture(c) == m.samples_exponent_texture, (body, profile)
+    m = _m(bump + '"$phongtint" "[-1 0 0]" "$phongexponent" "20"')
+    assert m.samples_exponent_texture  # spec §2.6: a negative red selects the albedo tint (its G)
+    assert _m(bump).stand_in_exponent() == 150.0 and _m(bump + '"$phongexponentfactor" "9"',
+                                                        profile="sdk2013-mp").stand_in_exponent() == 10.0
