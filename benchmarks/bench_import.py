@@ -1,5 +1,5 @@
 """Batch import of the whole corpus into a .blend: total time, materials/s, texture Mpixel/s, and
-where the time goes (issue 7: <= 3 s for 135 VMTs / 141 VTFs on 2 cores).
+where the time goes (target: <= 3 s for 135 VMTs / 141 VTFs on 2 cores).
 
     .venv-5.0/bin/python benchmarks/bench_import.py [--corpus DIR] [--jobs N]
 
@@ -7,8 +7,8 @@ Runs the real `source-phong import` end to end (subprocess, save included; there
 are read and decoded on a background thread and the PNGs encoded on a pool while the nodes are
 built) and then the same pipeline phase by phase in this process, one after the other: read +
 resolve, texture decode (each file once), node building + images (PNG encoding runs beside it),
-the wait for the last PNGs, packing + save. For scale, the issue quotes SourceIO at 260-300 ms per
-VertexLitGeneric material on this machine (not re-measured here); the ratio printed uses 260 ms.
+the wait for the last PNGs, packing + save. For scale, SourceIO took 260-300 ms per VertexLitGeneric
+material on this machine when it was measured once (not re-measured here); the ratio printed uses 260 ms.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCEIO_MS_PER_MATERIAL = 260.0  # quoted in issue 7 (median, measured there, not here)
+SOURCEIO_MS_PER_MATERIAL = 260.0  # SourceIO's median per material, from that one measurement (not here)
 
 
 def end_to_end(corpus: Path, jobs: int, out: Path) -> dict:

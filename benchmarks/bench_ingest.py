@@ -1,4 +1,4 @@
-"""Read + resolve the whole corpus: VMTs per second (target >= 1000 VMT/s, issue 3).
+"""Read + resolve the whole corpus: VMTs per second (target >= 1000 VMT/s).
 
     .venv-5.0/bin/python benchmarks/bench_ingest.py [--repeat N] [--corpus DIR]
 

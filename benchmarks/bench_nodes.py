@@ -1,4 +1,4 @@
-"""Node compiler benchmark: ratios measured side by side in one run (issue 5).
+"""Node compiler benchmark: ratios measured side by side in one run.
 
     .venv-5.0/bin/python benchmarks/bench_nodes.py [--resolution 96] [--repeats 5] [--no-eevee]
 

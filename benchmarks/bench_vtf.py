@@ -4,7 +4,7 @@
 
 The DXT5 texture is made here with vtfpp (random blocks, 2048x2048 by default, since the
 corpus has none that large); the time covers ``core.vtf.decode`` end to end: header validation,
-the native decode and the conversion to float32 RGBA. Target (issue 3): >= 100 Mpixel/s.
+the native decode and the conversion to float32 RGBA. Target: >= 100 Mpixel/s.
 The corpus figure is every VTF under ../shared/corpus/vmt read and decoded once (mip 0, all
 frames and faces), with sourcepp and with the srctools fallback.
 """

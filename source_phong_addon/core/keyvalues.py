@@ -12,8 +12,8 @@ expression and the engine's two loops) and follows ``tier1/KeyValues.cpp`` (SDK 
   escape sequences: VMTs are loaded without them, so ``\\`` stays literal); ``{`` and ``}`` are
   one-character tokens; anything else runs to whitespace, ``"``, ``{`` or ``}``. An unquoted token
   holding ``[`` then ``]`` is a *conditional* (``[$X360]``). Tokens longer than 4095 characters are
-  cut (the engine's buffer). ``/* */`` comments are accepted too (issue 3), though the 2013
-  reader does not know them.
+  cut (the engine's buffer). ``/* */`` comments are accepted too (other VMT tools write
+  them, and refusing them would lose the whole material), though the 2013 reader does not know them.
 - ``RecursiveLoadFromBuffer``: ``name value [cond]`` or ``name [cond] { ... }``; errors end the
   current block, as in the engine: end of file, an empty key name, ``}`` where a value belongs,
   a conditional between key and value.

@@ -1,7 +1,8 @@
 """A material preview without a render: the engine model on an exact, ray-cast sphere.
 
-The Source-exact node group renders the same picture as the model (issue 5), so a preview
-computed here is what the viewport shows, for a few milliseconds instead of a render.
+The Source-exact node group renders the same picture as the model (both are spec §7; the render
+tests compare them), so a preview computed here is what the viewport shows, for a few
+milliseconds instead of a render.
 """
 
 from __future__ import annotations

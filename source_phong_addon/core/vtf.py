@@ -63,7 +63,7 @@ __all__ = [
     "read_header",
 ]
 
-MAX_SIZE = 16384  # the engine's largest texture side; anything larger is refused (issue 3 item 5)
+MAX_SIZE = 16384  # the engine's largest texture side; anything larger is refused before any allocation
 MAX_RESOURCES = 32  # MAX_RSRC_DICTIONARY_ENTRIES in SDK 2013 vtf.h
 MAX_HEADER = 80 + 8 * MAX_RESOURCES + 16  # the 7.3+ header with a full directory, plus padding
 # Decoded float32 RGBA (16 bytes a texel, every frame and face of mip 0) above this is refused

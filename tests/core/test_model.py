@@ -1,5 +1,5 @@
 """The analytic engine model (core/model.py) against hand-computed values, one test per line of
-spec §7 and more, plus hypothesis properties over the extreme ranges of issue 4.
+spec §7 and more, plus hypothesis properties over the extreme ranges of spec §4 (numerical edge cases).
 """
 
 from __future__ import annotations
@@ -822,7 +822,7 @@ def test_exponent_texture_spans_the_wikis_range_1_to_150():
         assert lobe(m, {"exponent": e}) == pytest.approx(COS ** (k + 1), rel=1e-6)
 
 
-# --- hypothesis properties over the extreme ranges of issue 4 --------------------------------------------------
+# --- hypothesis properties over the extreme ranges of spec §4 ----------------------------------------------------
 
 ranges_st = st.tuples(*[st.floats(-100, 100)] * 3)
 
