@@ -67,9 +67,3 @@ def sample_ambient_cube(cube: AmbientCube | np.ndarray, n: np.ndarray) -> np.nda
     return np.moveaxis(sample_components(arr, n[..., 0], n[..., 1], n[..., 2]), 0, -1)
 
 
-def mean_colour(cube: AmbientCube | np.ndarray) -> tuple[float, float, float]:
-    """The cube averaged over all directions (each face weighs 1/6), for summaries."""
-    arr = as_cube_array(cube)
-    return vec3(arr.mean(axis=0))
-
-

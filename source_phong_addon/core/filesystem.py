@@ -292,7 +292,7 @@ class _Vpk(_Mount):
                 why = "corrupt VPK (its directory cannot be read); not searched"
                 try:
                     pack = vpkpp.VPK.open(str(self.file))
-                except Exception as exc:  # whatever the native reader raises
+                except Exception as exc:  # broad on purpose: sourcepp's C++ errors arrive as any type
                     pack = None
                     why = f"corrupt VPK ({exc}); not searched"
                 if pack is None:
@@ -313,7 +313,8 @@ class _Vpk(_Mount):
             pack = VPK(str(self.file))
             self._entries = {name.lower(): name for name in pack.filenames()}
             self._pack = pack
-        except Exception as exc:  # a broken archive is just not a search path
+        except Exception as exc:  # broad on purpose: srctools' pure-Python reader raises whatever
+            # parsing a corrupt directory hits; a broken archive is just not a search path
             self._failed = True
             self._problem(f"corrupt VPK ({exc}); not searched")
         return self._pack

@@ -60,10 +60,6 @@ class GBuffer:
     def shape(self) -> tuple[int, ...]:
         return self.position.shape[:-1]
 
-    def has_tangent_frame(self) -> bool:
-        return (self.vertex_normal is not None and self.tangent is not None
-                and (self.binormal is not None or self.binormal_sign is not None))
-
 
 @dataclass(frozen=True, eq=False)
 class ModelResult:

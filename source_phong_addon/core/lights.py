@@ -44,8 +44,6 @@ from .params import Vec3, vec3
 LightType = Literal["point", "spot", "directional"]
 LIGHT_TYPES: tuple[str, ...] = ("point", "spot", "directional")
 
-# The engine turns a directional light into a point this far away (spec §3 "packing").
-DIRECTIONAL_DISTANCE = 10000.0
 # spec §3 SetLight: the inner cone is forced at least this far inside the outer one.
 MIN_CONE_GAP = 1e-3
 # Numerics (not engine behaviour): the attenuation denominator is kept at or above this, so a

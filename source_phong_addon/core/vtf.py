@@ -587,19 +587,23 @@ def _decode_srctools(data: bytes, hdr: VTFHeader, out: np.ndarray) -> None:
         data = bytes(patched)
 
     h, w = hdr.height, hdr.width
+    # Broad on purpose, around srctools' calls only: its pure-Python reader fails on a file it does
+    # not expect (e.g. a 7.0 cubemap, which it reads with 7 faces) with whatever its parsing hits
+    # (ValueError, struct.error, IndexError, KeyError, ...); each is this file's problem.
     try:
         vtf = st_vtf.VTF.read(io.BytesIO(data))
-        sides = st_vtf.CUBES if hdr.is_cubemap else None
-        for frame in range(hdr.frames):
-            for face in range(out.shape[1]):
+    except Exception as exc:
+        raise VTFError(hdr.path, f"srctools cannot decode it: {exc!r}") from exc
+    sides = st_vtf.CUBES if hdr.is_cubemap else None
+    for frame in range(hdr.frames):
+        for face in range(out.shape[1]):
+            try:
                 img = vtf.get(frame=frame, side=sides[face]) if sides else vtf.get(frame=frame)
                 img.load()
-                # Frame keeps its RGBA8888 pixels in an array('B'); its __buffer__ needs Python 3.12.
-                _rgba8_to_float(img._data, h, w, out[frame, face])
-    except VTFError:
-        raise
-    except Exception as exc:  # e.g. 7.0 cubemaps, which srctools reads with 7 faces
-        raise VTFError(hdr.path, f"srctools cannot decode it: {exc!r}") from exc
+            except Exception as exc:  # as above: srctools on a file it does not expect
+                raise VTFError(hdr.path, f"srctools cannot decode it: {exc!r}") from exc
+            # Frame keeps its RGBA8888 pixels in an array('B'); its __buffer__ needs Python 3.12.
+            _rgba8_to_float(img._data, h, w, out[frame, face])
 
 
 def decode(data: bytes, path: str = "<vtf>", backend: str = "auto") -> tuple[VTFHeader, np.ndarray]:
