@@ -12,8 +12,8 @@ expression and the engine's two loops) and follows ``tier1/KeyValues.cpp`` (SDK 
   escape sequences: VMTs are loaded without them, so ``\\`` stays literal); ``{`` and ``}`` are
   one-character tokens; anything else runs to whitespace, ``"``, ``{`` or ``}``. An unquoted token
   holding ``[`` then ``]`` is a *conditional* (``[$X360]``). Tokens longer than 4095 characters are
-  cut (the engine's buffer). ``/* */`` comments are accepted too (issue 3), though the 2013
-  reader does not know them.
+  cut (the engine's buffer). ``/* */`` comments are accepted too (other VMT tools write
+  them, and refusing them would lose the whole material), though the 2013 reader does not know them.
 - ``RecursiveLoadFromBuffer``: ``name value [cond]`` or ``name [cond] { ... }``; errors end the
   current block, as in the engine: end of file, an empty key name, ``}`` where a value belongs,
   a conditional between key and value.
@@ -100,6 +100,11 @@ class KVNode:
     @property
     def children(self) -> list[KVNode]:
         return self.value if isinstance(self.value, list) else []
+
+    @property
+    def text(self) -> str | None:
+        """A leaf's value, None for a block (the counterpart of ``children``)."""
+        return self.value if isinstance(self.value, str) else None
 
     def find(self, name: str) -> KVNode | None:
         """First child called ``name`` (case-insensitive), as ``KeyValues::FindKey``."""
@@ -292,7 +297,7 @@ def _refuse_binary(text: str, path: str) -> None:
 
 def _parse_block(toks: _Tokens, owner: KVNode, open_pos: int, depth: int) -> None:
     """``RecursiveLoadFromBuffer``: fill ``owner.value`` until its ``}`` or an error."""
-    children: list[KVNode] = owner.value  # type: ignore[assignment]
+    children = owner.children  # owner.value itself: the caller made it a block ([])
     path = toks.path
     ol, oc = toks.linecol(open_pos)
     while True:
