@@ -11,7 +11,7 @@ import json
 import os
 import re
 from collections import deque
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -137,25 +137,8 @@ def import_vmt(
 
                 kind = "eevee" if scene is not None and scene.render.engine != "CYCLES" else "cycles"
                 mat = build_blender_lit(material, textures, engine=kind, name=name)
-        fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
-        warnings = warnings + light_notes + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
-        record(mat, path, material, warnings, key)
-        _record_build(mat, edits.kept if edits is not None else set())
-        _reapply(mat, edits)
-        if engine:
-            mat["source_phong_engine_path"] = engine
-            if "full_path" not in mat:  # SourceIO's name for it: its own lookups find this material
-                mat["full_path"] = engine[:-4].removeprefix("materials/")
-        mat["source_phong_mode"] = mode
-        if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
-            mat.source_phong.mode = mode
-            bound = list(lights)[:4] if mode == "SOURCE" else []
-            for i in range(4):  # the panel shows the lights the drivers are bound to
-                setattr(mat.source_phong, f"light_{i}", bound[i] if i < len(bound) else None)
-        if asset and mode == "SOURCE":
-            from .assets import mark_group_asset
-
-            mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)
+        warnings = _finish(mat, path, material, textures, warnings + light_notes, key=key, engine=engine, mode=mode,
+                           lights=lights, edits=edits, scene=scene, asset=asset)
     except BaseException:  # all or nothing: nothing new is left behind, the old material comes back
         _rollback(mark)
         if backup is not None:
@@ -174,6 +157,33 @@ def import_vmt(
         mat.use_fake_user = True
     missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
     return ImportResult(mat, material, warnings, updated=target is not None, missing=missing)
+
+
+def _finish(mat: Any, path: str | Path, material: SourceMaterial, textures: Mapping[str, Any], warnings: Sequence[str],
+            *, key: str, engine: str | None, mode: str, lights: Sequence[Any], edits: Any, scene: Any,
+            asset: bool) -> list[str]:
+    """After the nodes are built: proxies as drivers, what the panel shows, the user's edits put
+    back, the engine path and the asset mark. Returns the warnings with the proxies' added."""
+    fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
+    warnings = list(warnings) + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
+    record(mat, path, material, warnings, key)
+    _record_build(mat, edits.kept if edits is not None else set())
+    _reapply(mat, edits)
+    if engine:
+        mat["source_phong_engine_path"] = engine
+        if "full_path" not in mat:  # SourceIO's name for it: its own lookups find this material
+            mat["full_path"] = engine[:-4].removeprefix("materials/")
+    mat["source_phong_mode"] = mode
+    if hasattr(mat, "source_phong"):  # the add-on's panel settings (absent when not registered)
+        mat.source_phong.mode = mode
+        bound = list(lights)[:4] if mode == "SOURCE" else []
+        for i in range(4):  # the panel shows the lights the drivers are bound to
+            setattr(mat.source_phong, f"light_{i}", bound[i] if i < len(bound) else None)
+    if asset and mode == "SOURCE":
+        from .assets import mark_group_asset
+
+        mark_group_asset(mat.node_tree.nodes["Source Phong"].node_tree, material, textures)
+    return warnings
 
 
 def default_lights(context: Any, assign: bool = False) -> tuple[list[Any], list[str]]:

@@ -164,7 +164,7 @@ def test_workers_die_with_the_parent(tmp_path):
         (lambda d: (d / "user.blend").write_bytes(b"BLENDER-v405 someone else's work") and d / "user.blend",
          "is not a library this command wrote"),
         (lambda d: (d / "x.vmt.blend").write_bytes(b"VertexLitGeneric { }") and d / "x.vmt.blend",
-         "is one of the input files"),
+         "not a .vmt file"),  # an input is a .vmt and --out a .blend: never the same file
     ],
     ids=["folder", "empty", "not_blend", "foreign_blend", "input_file"],
 )
@@ -240,14 +240,17 @@ def test_a_failing_material_leaves_nothing_behind(empty_scene, tmp_path):
         import_vmt(bad, lights=[], roots=[])
     after = {n: sorted(b.name for b in getattr(bpy.data, n)) for n in ("materials", "node_groups", "images")}
     assert after == before
-    # the good material, imported again, is updated in place; a failing re-import keeps it
-    mat = bpy.data.materials[before["materials"][0]]
+    # the good material, imported again, is rebuilt in place; a failing re-import puts back a copy
+    # taken before it (same name, nodes and users), and leaves nothing else behind
+    name = before["materials"][0]
+    nodes = sorted(n.name for n in bpy.data.materials[name].node_tree.nodes)
     good_text = good.read_text()
     good.write_text(bad.read_text())
     with pytest.raises(SourcePhongError):
         import_vmt(good, lights=[], roots=[])
     good.write_text(good_text)
-    assert bpy.data.materials[before["materials"][0]] == mat
+    assert sorted(n.name for n in bpy.data.materials[name].node_tree.nodes) == nodes
+    assert {n: sorted(b.name for b in getattr(bpy.data, n)) for n in ("materials", "node_groups", "images")} == before
 
 
 def test_saved_textures_are_named_for_what_they_hold(tmp_path):
