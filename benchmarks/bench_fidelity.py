@@ -56,6 +56,7 @@ def worker(engine: str, resolution: int, paths: list[str]) -> None:
     """Render and compare each material; one JSON line per material on stdout."""
     import bpy
 
+    from source_phong_addon.core.errors import SourcePhongError
     from source_phong_addon.core.ingest import load
     from source_phong_addon.harness.compare import compare_render
     from source_phong_addon.harness.render import render_material
@@ -77,7 +78,7 @@ def worker(engine: str, resolution: int, paths: list[str]) -> None:
                 row["nodes"] = node_count(group) if group is not None else None
                 metrics = compare_render(m, tex, result.exr, result.json)
                 row.update(pixels=metrics.pixels, max=metrics.max_all, p99=max(metrics.p99))
-            except Exception as exc:
+            except (SourcePhongError, OSError) as exc:  # a bad corpus file is a row with its error
                 row["error"] = f"{type(exc).__name__}: {exc}"
             print("ROW " + json.dumps(row), flush=True)
 

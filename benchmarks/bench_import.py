@@ -43,6 +43,7 @@ def phases(corpus: Path) -> dict[str, float]:
     from source_phong_addon.blender.importer import record
     from source_phong_addon.blender.nodes.material import build_material
     from source_phong_addon.commands.import_cmd import _store_images
+    from source_phong_addon.core.errors import SourcePhongError
     from source_phong_addon.core.filesystem import GameFileSystem
     from source_phong_addon.core.resolve import read_material
     from source_phong_addon.core.textures import load_textures
@@ -55,7 +56,7 @@ def phases(corpus: Path) -> dict[str, float]:
         fs = GameFileSystem.for_vmt(p)
         try:
             mats.append((p, fs, read_material(p, fs=fs)))
-        except Exception:
+        except (SourcePhongError, OSError):  # the corpus has deliberately broken files
             pass
     t1 = time.perf_counter()
     loaded = [(p, m, load_textures(m, fs)[0]) for p, fs, m in mats]

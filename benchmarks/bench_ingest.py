@@ -62,7 +62,7 @@ def main() -> int:
         def st(t):
             try:
                 Keyvalues.parse(t[0], t[1], allow_escapes=False)
-            except Exception:
+            except Exception:  # broad on purpose: srctools' own parser, timed on broken files too
                 pass
 
         r_srctools = rate(st, texts, args.repeat)

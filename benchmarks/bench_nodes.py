@@ -187,13 +187,14 @@ def build_times(limit=60):
     import bpy
 
     from source_phong_addon.blender.nodes import build_material
+    from source_phong_addon.core.errors import SourcePhongError
     from source_phong_addon.core.ingest import load
 
     loaded = []
     for vmt in sorted(CORPUS.rglob("*.vmt"))[: limit * 3]:
         try:
             m, tex, _ = load(vmt)
-        except Exception:  # the corpus has deliberately broken files
+        except (SourcePhongError, OSError):  # the corpus has deliberately broken files
             continue
         if m.phong:
             loaded.append((m, tex))

@@ -82,7 +82,7 @@ class SOURCEPHONG_OT_import_vmt(bpy.types.Operator, ImportHelper):
                             mode=None if self.mode == "PREFS" else self.mode,
                             profile=None if self.profile == "PREFS" else self.profile,
                         )
-                    except Exception as exc:  # a batch goes on past a bad file and lists it
+                    except (SourcePhongError, OSError) as exc:  # a bad file is listed; a bug stops the batch
                         failed.append(path)
                         self.report({"WARNING"}, f"{path.name}: {exc}")
                         continue

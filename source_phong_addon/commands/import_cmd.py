@@ -384,7 +384,7 @@ def import_files(files: list[Path], args: argparse.Namespace, engine: list[str] 
                 else:
                     result = import_vmt(path, roots=args.root, game=args.game, profile=args.profile, lights=[],
                                         loaded=loading.result())
-            except Exception as exc:  # a batch goes on past a bad file and lists it at the end
+            except (SourcePhongError, OSError) as exc:  # a bad file is listed; a bug stops the batch
                 failed.append({"path": str(path), "error": f"{type(exc).__name__}: {exc}"})
                 continue
             result.material.use_fake_user = True  # a library keeps materials nobody uses yet

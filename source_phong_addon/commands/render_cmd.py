@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from .. import cli
+from ..core.errors import SourcePhongError
 
 HELP = "render a material (or every .vmt in a folder) headless on a canonical scene"
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or path.with_suffix(".exr").name)
         try:
             entry = render_one(args, path, out, compare=False)
-        except (ValueError, OSError) as exc:
+        except (SourcePhongError, OSError) as exc:
             cli.emit(args, {"material": str(path), "error": str(exc)}, f"{path}: {exc}")
             return cli.EXIT_FAILED
         entry.pop("_beauty")
@@ -101,7 +102,7 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
         target = out / (str(rel).replace("/", "__") + ".exr")
         try:
             entry = render_one(args, vmt, target, compare=True)
-        except Exception as exc:  # a batch goes on past a bad file and lists it
+        except (SourcePhongError, OSError) as exc:  # a bad file is listed; a bug stops the batch
             failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
             lines.append(f"FAILED {rel}: {exc}")
             continue

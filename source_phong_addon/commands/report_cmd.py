@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from .. import cli
+from ..core.errors import SourcePhongError
 
 HELP = "render the accuracy report: error against time, both modes, both engines, anchors, extremes"
 REPO = Path(__file__).resolve().parents[2]
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     for p in paths[: max(limit, len(args.vmt))]:
         try:
             m, tex, _ = load(p)
-        except Exception as exc:  # listed in the output
+        except (SourcePhongError, OSError) as exc:  # a bad file is listed in the output
             skipped.append(f"{p}: {exc}")
             continue
         materials.append((m, tex))

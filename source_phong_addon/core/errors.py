@@ -26,3 +26,12 @@ class SourcePhongError(ValueError):
             if self.column is not None:
                 parts.append(str(self.column))
         return ":".join(parts) + ": "
+
+
+class UnreadableFileError(SourcePhongError, OSError):
+    """A file the user named that cannot be read. Still an ``OSError``, so callers that catch the
+    operating system's error for a file keep working."""
+
+
+class MissingFileError(UnreadableFileError, FileNotFoundError):
+    """A file or folder the user named that does not exist (also a ``FileNotFoundError``)."""

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import SourcePhongError
+from .errors import MissingFileError, SourcePhongError
 
 __all__ = ["GameFileSystem", "Located", "PathEscapeError", "normalise_path"]
 
@@ -426,7 +426,7 @@ def _game_mounts(game_dir: Path, problems: list[str]) -> list[_Mount]:
     """Expand a game folder's gameinfo.txt SearchPaths into mounts (engine order)."""
     gameinfo = _ci_path(game_dir, "gameinfo.txt")
     if not gameinfo.is_file():
-        raise FileNotFoundError(f"{game_dir}: no gameinfo.txt")
+        raise MissingFileError("no gameinfo.txt", str(game_dir))
     base = game_dir.parent  # the engine's base dir (where hl2.exe lives)
     mounts: list[_Mount] = []
     for key, value in _read_gameinfo(gameinfo, problems):
@@ -494,9 +494,9 @@ def _root_mounts(root: Path, problems: list[str]) -> list[_Mount]:
             return _game_mounts(root.parent, problems)
         if name.endswith(".vpk"):
             return [_root_vpk(_dir_vpk(root))]
-        raise ValueError(f"{root}: a search root must be a folder, a *_dir.vpk or a gameinfo.txt")
+        raise SourcePhongError("a search root must be a folder, a *_dir.vpk or a gameinfo.txt", str(root))
     if not root.is_dir():
-        raise FileNotFoundError(f"{root}: search root does not exist")
+        raise MissingFileError("search root does not exist", str(root))
     listing = {n.lower() for n in os.listdir(root)}
     if root.name.lower() == "materials" and "materials" not in listing:
         return [_LooseFolder(root, prefix="materials/")]

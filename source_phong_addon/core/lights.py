@@ -39,6 +39,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .errors import SourcePhongError
 from .params import Vec3, vec3
 
 LightType = Literal["point", "spot", "directional"]
@@ -68,19 +69,19 @@ class Light:
 
     def __post_init__(self) -> None:
         if self.type not in LIGHT_TYPES:
-            raise ValueError(f"light {self.name!r}: type {self.type!r}, expected one of {LIGHT_TYPES}")
+            raise SourcePhongError(f"light {self.name!r}: type {self.type!r}, expected one of {LIGHT_TYPES}")
         for name in ("color", "position", "direction", "attenuation"):
             vector = tuple(float(v) for v in getattr(self, name))
             if len(vector) != 3 or not all(math.isfinite(v) for v in vector):
-                raise ValueError(f"light {self.name!r}: {name} must be 3 finite numbers, got {vector}")
+                raise SourcePhongError(f"light {self.name!r}: {name} must be 3 finite numbers, got {vector}")
             object.__setattr__(self, name, vector)
         for name in ("inner_angle", "outer_angle", "exponent"):
             number = float(getattr(self, name))
             if not math.isfinite(number):
-                raise ValueError(f"light {self.name!r}: {name} must be finite, got {number}")
+                raise SourcePhongError(f"light {self.name!r}: {name} must be finite, got {number}")
             object.__setattr__(self, name, number)
         if self.type != "point" and not any(self.direction):
-            raise ValueError(f"light {self.name!r}: a {self.type} light needs a non-zero direction")
+            raise SourcePhongError(f"light {self.name!r}: a {self.type} light needs a non-zero direction")
         # spec §3 l_studio: all attenuation terms 0 -> a0 = 1.
         if self.attenuation == (0.0, 0.0, 0.0):
             object.__setattr__(self, "attenuation", (1.0, 0.0, 0.0))
@@ -205,7 +206,7 @@ def light_from_blender(
     """
     engine_type = _BLENDER_KINDS.get(str(kind).lower())
     if engine_type is None:
-        raise ValueError(f"Blender light type {kind!r} has no engine equivalent (POINT, SPOT or SUN)")
+        raise SourcePhongError(f"Blender light type {kind!r} has no engine equivalent (POINT, SPOT or SUN)")
     rgb = tuple(float(c) for c in color)[:3]
     energy = float(energy)
     record = {
@@ -236,7 +237,7 @@ def light_from_blender(
 def light_to_blender(light: Light) -> dict[str, Any]:
     """The inverse of :func:`light_from_blender`: Blender type, colour (max component 1),
     energy, position, direction and spot size/blend. Only lights the mapping can produce
-    (inverse-square attenuation, spot exponent 1) are representable; others raise ValueError.
+    (inverse-square attenuation, spot exponent 1) are representable; others raise SourcePhongError.
     """
     peak = max(light.color)
     rgb = [c / peak for c in light.color] if peak > 0 else [1.0, 1.0, 1.0]
@@ -246,12 +247,12 @@ def light_to_blender(light: Light) -> dict[str, Any]:
         out.update(kind="SUN", energy=max(peak, 0.0) * math.pi)
         return out
     if light.attenuation != (0.0, 0.0, 1.0):
-        raise ValueError(f"light {light.name!r}: attenuation {light.attenuation} is not inverse-square;"
+        raise SourcePhongError(f"light {light.name!r}: attenuation {light.attenuation} is not inverse-square;"
                          " a Blender light cannot reproduce it")
     out.update(kind="POINT", energy=max(peak, 0.0) * 4.0 * math.pi**2)
     if light.type == "spot":
         if light.exponent != 1.0:
-            raise ValueError(f"light {light.name!r}: spot exponent {light.exponent} has no Blender equivalent")
+            raise SourcePhongError(f"light {light.name!r}: spot exponent {light.exponent} has no Blender equivalent")
         cos_inner, cos_outer = light.spot_cosines()
         blend = (cos_inner - cos_outer) / (1.0 - cos_outer) if cos_outer < 1.0 else 0.0
         out.update(kind="SPOT", spot_size=min(max(light.outer_angle, 0.0), math.pi),
@@ -279,12 +280,12 @@ def light_to_dict(light: Light) -> dict[str, Any]:
 def light_from_dict(data: Mapping[str, Any], where: str = "light") -> Light:
     """Parse the JSON form; errors name ``where`` (e.g. 'scene.json: lights[2]')."""
     if not isinstance(data, Mapping):
-        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
+        raise SourcePhongError(f"{where}: expected an object, got {type(data).__name__}")
     known = {"type", "name", "color", "position", "direction", "attenuation", "inner_angle",
              "outer_angle", "exponent", "blender"}
     extra = set(data) - known
     if extra:
-        raise ValueError(f"{where}: unknown keys {sorted(extra)}")
+        raise SourcePhongError(f"{where}: unknown keys {sorted(extra)}")
     try:
         return Light(
             type=data.get("type", ""),
@@ -299,4 +300,4 @@ def light_from_dict(data: Mapping[str, Any], where: str = "light") -> Light:
             blender=data.get("blender"),
         )
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {exc}") from None
+        raise SourcePhongError(f"{where}: {exc}") from None

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import SourcePhongError
 from .filesystem import GameFileSystem
 from .model import TERMS, evaluate
 from .params import SourceMaterial
@@ -53,7 +54,7 @@ def reference(
     scene = read_scene(scene_path)
     if gbuffer_path is None:
         if not scene.gbuffer_file:
-            raise ValueError(f"{scene_path}: no --gbuffer given and the scene names no gbuffer.file")
+            raise SourcePhongError(f"{scene_path}: no --gbuffer given and the scene names no gbuffer.file")
         gbuffer_path = Path(scene_path).resolve().parent / scene.gbuffer_file
     search = [*resolve_roots(scene, scene_path), *(Path(r) for r in roots)]
     warnings: list[str] = []

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .ambient_cube import AmbientCube
+from .errors import SourcePhongError
 from .lights import Light, light_from_dict, light_to_dict
 from .model import TERMS, GBuffer, ModelResult
 from .oiio import openimageio
@@ -59,9 +60,9 @@ class ChannelSpec:
         for name in ("channels", "hi", "lo"):
             object.__setattr__(self, name, tuple(str(c) for c in getattr(self, name)))
         if bool(self.channels) == bool(self.hi):
-            raise ValueError("a G-buffer layer needs either 'channels' or a 'hi'/'lo' pair")
+            raise SourcePhongError("a G-buffer layer needs either 'channels' or a 'hi'/'lo' pair")
         if self.hi and len(self.hi) != len(self.lo):
-            raise ValueError(f"hi/lo pair of different lengths: {self.hi} / {self.lo}")
+            raise SourcePhongError(f"hi/lo pair of different lengths: {self.hi} / {self.lo}")
 
     @property
     def width(self) -> int:
@@ -130,9 +131,9 @@ def _vec(value: Any, n: int, where: str) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected {n} numbers, got {value!r}") from None
+        raise SourcePhongError(f"{where}: expected {n} numbers, got {value!r}") from None
     if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise ValueError(f"{where}: expected {n} finite numbers, got {value!r}")
+        raise SourcePhongError(f"{where}: expected {n} finite numbers, got {value!r}")
     return out
 
 
@@ -162,22 +163,23 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
 def scene_from_dict(data: Any, where: str = "scene") -> Scene:
     """Parse and check a scene description; errors name ``where`` and the key path."""
     if not isinstance(data, Mapping):
-        raise ValueError(f"{where}: expected a JSON object, got {type(data).__name__}")
+        raise SourcePhongError(f"{where}: expected a JSON object, got {type(data).__name__}")
     if data.get("format") != SCENE_FORMAT:
-        raise ValueError(f"{where}: format: expected {SCENE_FORMAT!r}, got {data.get('format')!r}")
+        raise SourcePhongError(f"{where}: format: expected {SCENE_FORMAT!r}, got {data.get('format')!r}")
     known = {"format", "engine", "resolution", "camera", "lights", "ambient_cube", "material", "roots", "profile",
              "gbuffer", "notes"}
     if set(data) - known:
-        raise ValueError(f"{where}: unknown keys {sorted(set(data) - known)}")
+        raise SourcePhongError(f"{where}: unknown keys {sorted(set(data) - known)}")
     cam = data.get("camera")
     if not isinstance(cam, Mapping) or "position" not in cam:
-        raise ValueError(f"{where}: camera: expected an object with a position")
+        raise SourcePhongError(f"{where}: camera: expected an object with a position")
     cam_known = {"position", "rotation", "projection", "fov", "sensor_fit", "ortho_scale", "clip_start", "clip_end"}
     if set(cam) - cam_known:
-        raise ValueError(f"{where}: camera: unknown keys {sorted(set(cam) - cam_known)}")
+        raise SourcePhongError(f"{where}: camera: unknown keys {sorted(set(cam) - cam_known)}")
     projection = str(cam.get("projection", "perspective"))
     if projection not in ("perspective", "orthographic"):
-        raise ValueError(f"{where}: camera.projection: expected 'perspective' or 'orthographic', got {projection!r}")
+        raise SourcePhongError(f"{where}: camera.projection: expected 'perspective' or 'orthographic', "
+                               f"got {projection!r}")
     position = vec3(_vec(cam["position"], 3, f"{where}: camera.position"))
     qw, qx, qy, qz = _vec(cam.get("rotation", (1, 0, 0, 0)), 4, f"{where}: camera.rotation")
     camera = Camera(
@@ -192,40 +194,40 @@ def scene_from_dict(data: Any, where: str = "scene") -> Scene:
     )
     lights_data = data.get("lights", [])
     if not isinstance(lights_data, list):
-        raise ValueError(f"{where}: lights: expected a list")
+        raise SourcePhongError(f"{where}: lights: expected a list")
     if len(lights_data) > 4:
-        raise ValueError(f"{where}: lights: {len(lights_data)} lights, the engine takes at most 4 (spec §3)")
+        raise SourcePhongError(f"{where}: lights: {len(lights_data)} lights, the engine takes at most 4 (spec §3)")
     lights = tuple(light_from_dict(item, f"{where}: lights[{i}]") for i, item in enumerate(lights_data))
     cube_data = data.get("ambient_cube", [[0.0, 0.0, 0.0]] * 6)
     if not isinstance(cube_data, list) or len(cube_data) != 6:
-        raise ValueError(f"{where}: ambient_cube: expected 6 colours (+X,-X,+Y,-Y,+Z,-Z)")
+        raise SourcePhongError(f"{where}: ambient_cube: expected 6 colours (+X,-X,+Y,-Y,+Z,-Z)")
     cube = AmbientCube(tuple(vec3(_vec(c, 3, f"{where}: ambient_cube[{i}]")) for i, c in enumerate(cube_data)))
     res = data.get("resolution", [0, 0])
     if not (isinstance(res, list) and len(res) == 2 and all(isinstance(v, int) and v >= 0 for v in res)):
-        raise ValueError(f"{where}: resolution: expected [width, height] (non-negative integers), got {res!r}")
+        raise SourcePhongError(f"{where}: resolution: expected [width, height] (non-negative integers), got {res!r}")
     gb = data.get("gbuffer", {})
     if not isinstance(gb, Mapping):
-        raise ValueError(f"{where}: gbuffer: expected an object")
+        raise SourcePhongError(f"{where}: gbuffer: expected an object")
     layers_data = gb.get("layers", {k: v.to_dict() for k, v in DEFAULT_LAYOUT.items()})
     if not isinstance(layers_data, Mapping):
-        raise ValueError(f"{where}: gbuffer.layers: expected an object")
+        raise SourcePhongError(f"{where}: gbuffer.layers: expected an object")
     layout: dict[str, ChannelSpec] = {}
     for name, spec in layers_data.items():
         w = f"{where}: gbuffer.layers.{name}"
         if name not in LAYER_WIDTH:
-            raise ValueError(f"{w}: unknown layer (expected one of {sorted(LAYER_WIDTH)})")
+            raise SourcePhongError(f"{w}: unknown layer (expected one of {sorted(LAYER_WIDTH)})")
         if not isinstance(spec, Mapping) or set(spec) - {"channels", "hi", "lo"}:
-            raise ValueError(f"{w}: expected {{'channels': [...]}} or {{'hi': [...], 'lo': [...]}}")
+            raise SourcePhongError(f"{w}: expected {{'channels': [...]}} or {{'hi': [...], 'lo': [...]}}")
         try:
             cs = ChannelSpec(tuple(spec.get("channels", ())), tuple(spec.get("hi", ())), tuple(spec.get("lo", ())))
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{w}: {exc}") from None
+            raise SourcePhongError(f"{w}: {exc}") from None
         if cs.width != LAYER_WIDTH[name]:
-            raise ValueError(f"{w}: expected {LAYER_WIDTH[name]} channels, got {cs.width}")
+            raise SourcePhongError(f"{w}: expected {LAYER_WIDTH[name]} channels, got {cs.width}")
         layout[name] = cs
     roots = data.get("roots", [])
     if not isinstance(roots, list) or not all(isinstance(r, str) for r in roots):
-        raise ValueError(f"{where}: roots: expected a list of folder paths")
+        raise SourcePhongError(f"{where}: roots: expected a list of folder paths")
     notes = data.get("notes", {})
     return Scene(
         camera=camera, lights=lights, ambient_cube=cube, material=str(data.get("material", "")),
@@ -240,11 +242,11 @@ def read_scene(path: str | Path) -> Scene:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
+        raise SourcePhongError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
+        raise SourcePhongError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
     return scene_from_dict(data, str(path))
 
 
@@ -273,7 +275,7 @@ def read_exr(path: str | Path) -> dict[str, np.ndarray]:
     oiio = _oiio()
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise ValueError(f"{path}: cannot open as an image: {oiio.geterror()}")
+        raise SourcePhongError(f"{path}: cannot open as an image: {oiio.geterror()}")
     out: dict[str, np.ndarray] = {}
     try:
         sub = 0
@@ -281,7 +283,7 @@ def read_exr(path: str | Path) -> dict[str, np.ndarray]:
             spec = inp.spec()
             pixels = inp.read_image(sub, 0, 0, spec.nchannels, "float")
             if pixels is None:
-                raise ValueError(f"{path}: part {sub}: cannot read pixels: {inp.geterror()}")
+                raise SourcePhongError(f"{path}: part {sub}: cannot read pixels: {inp.geterror()}")
             pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
             for i, name in enumerate(spec.channelnames):
                 out.setdefault(name, pixels[..., i].copy())
@@ -300,7 +302,7 @@ def write_exr(path: str | Path, channels: Mapping[str, np.ndarray], half: bool =
         parts.setdefault(name.rpartition(".")[0] or name, []).append(name)
     shapes = {np.shape(a) for a in channels.values()}
     if len(shapes) != 1 or len(next(iter(shapes))) != 2:
-        raise ValueError(f"{path}: every channel must be (H, W) of one size, got {sorted(shapes)}")
+        raise SourcePhongError(f"{path}: every channel must be (H, W) of one size, got {sorted(shapes)}")
     height, width = next(iter(shapes))
     fmt = oiio.HALF if half else oiio.FLOAT
     specs = []
@@ -312,16 +314,16 @@ def write_exr(path: str | Path, channels: Mapping[str, np.ndarray], half: bool =
         specs.append(spec)
     out = oiio.ImageOutput.create(str(path))
     if out is None:
-        raise ValueError(f"{path}: cannot create: {oiio.geterror()}")
+        raise SourcePhongError(f"{path}: cannot create: {oiio.geterror()}")
     try:
         if not out.open(str(path), specs):
-            raise ValueError(f"{path}: cannot open for writing: {out.geterror()}")
+            raise SourcePhongError(f"{path}: cannot open for writing: {out.geterror()}")
         for i, names in enumerate(parts.values()):
             if i and not out.open(str(path), specs[i], "AppendSubimage"):
-                raise ValueError(f"{path}: cannot append part {i}: {out.geterror()}")
+                raise SourcePhongError(f"{path}: cannot append part {i}: {out.geterror()}")
             data = np.stack([np.asarray(channels[n], dtype=np.float32) for n in names], axis=-1)
             if not out.write_image(np.ascontiguousarray(data)):
-                raise ValueError(f"{path}: cannot write part {i}: {out.geterror()}")
+                raise SourcePhongError(f"{path}: cannot write part {i}: {out.geterror()}")
     finally:
         out.close()
 
@@ -330,7 +332,8 @@ def _layer(channels: Mapping[str, np.ndarray], name: str, spec: ChannelSpec, sou
     def get(ch: str) -> np.ndarray:
         if ch not in channels:
             have = ", ".join(sorted(channels)[:40])
-            raise ValueError(f"{source}: channel {ch!r} of G-buffer layer {name!r} not found; the file has: {have}")
+            raise SourcePhongError(f"{source}: channel {ch!r} of G-buffer layer {name!r} not found; "
+                                   f"the file has: {have}")
         return channels[ch].astype(np.float64)
 
     if spec.channels:
@@ -343,9 +346,9 @@ def gbuffer_from_channels(channels: Mapping[str, np.ndarray], layout: Mapping[st
     """The model's GBuffer (and the beauty RGBA, if the layout names one) from named channels."""
     for name in REQUIRED_LAYERS:
         if name not in layout:
-            raise ValueError(f"{source}: the layout has no {name!r} layer")
+            raise SourcePhongError(f"{source}: the layout has no {name!r} layer")
     if "normal" not in layout and not {"vertex_normal", "tangent"} <= set(layout):
-        raise ValueError(f"{source}: the layout needs 'normal' or 'vertex_normal' + 'tangent'")
+        raise SourcePhongError(f"{source}: the layout needs 'normal' or 'vertex_normal' + 'tangent'")
     data = {name: _layer(channels, name, spec, source) for name, spec in layout.items() if name != "beauty"}
     beauty_spec = layout.get("beauty")
     if beauty_spec is not None and all(c in channels for c in (*beauty_spec.channels, *beauty_spec.hi,
@@ -389,7 +392,7 @@ def gbuffer_channels(gbuffer: GBuffer, layout: Mapping[str, ChannelSpec] = DEFAU
             continue
         v = np.asarray(v, dtype=np.float64)
         if v.ndim != 3:
-            raise ValueError(f"G-buffer layer {name!r}: expected (H, W, {spec.width}), got {v.shape}")
+            raise SourcePhongError(f"G-buffer layer {name!r}: expected (H, W, {spec.width}), got {v.shape}")
         if spec.channels:
             for i, ch in enumerate(spec.channels):
                 out.setdefault(ch, v[..., i])  # one channel may serve two layers (Combined.A)
@@ -421,7 +424,7 @@ def reference_channels(result: ModelResult) -> dict[str, np.ndarray]:
 
 def write_reference(path: str | Path, result: ModelResult) -> None:
     if result.rgb.ndim != 3:
-        raise ValueError(f"{path}: a reference image needs (H, W) pixels, got {result.rgb.shape[:-1]}")
+        raise SourcePhongError(f"{path}: a reference image needs (H, W) pixels, got {result.rgb.shape[:-1]}")
     write_exr(path, reference_channels(result))
 
 

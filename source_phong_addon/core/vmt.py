@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import MissingFileError, UnreadableFileError
 from .keyvalues import MAX_DIAGNOSTICS, KVDocument, KVNode, VMTSyntaxError, decode, parse
 from .profiles import Profile, get_profile
 
@@ -652,8 +653,13 @@ def read_vmt(
     warnings: list[str] = [f"search path: {w}" for w in getattr(fs, "warnings", ())]
     loader = _Loader(fs, prof, warnings)
     if data is None:
-        _check_size(path.stat().st_size, display)
-        data = path.read_bytes()
+        try:
+            _check_size(path.stat().st_size, display)
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise MissingFileError("no such file", display) from None
+        except OSError as exc:
+            raise UnreadableFileError(f"cannot be read: {exc.strerror or exc}", display) from None
     _check_size(len(data), display)
     engine_path = _engine_path_of(path)
     doc = loader.document(data, display)

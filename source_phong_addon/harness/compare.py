@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.errors import SourcePhongError
 from ..core.model import linear_to_srgb
 from ..core.params import SourceMaterial
 from ..core.texture import Texture
@@ -131,13 +132,13 @@ def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr:
     scene = read_scene(scene_json)
     gbuffer, beauty = read_gbuffer(render_exr, scene.gbuffer)
     if beauty is None:
-        raise ValueError(f"{render_exr}: the scene's layout names no beauty layer to compare")
+        raise SourcePhongError("the scene's layout names no beauty layer to compare", str(render_exr))
     ref = read_exr(reference_exr)
     try:
         rgb = np.stack([ref[f"Reference.{c}"] for c in "RGB"], axis=-1).astype(np.float64)
         alpha = ref["Reference.A"].astype(np.float64)
     except KeyError as exc:
-        raise ValueError(f"{reference_exr}: no channel {exc} (expected Reference.R/G/B/A)") from None
+        raise SourcePhongError(f"no channel {exc} (expected Reference.R/G/B/A)", str(reference_exr)) from None
     mode = opacity(material) if material is not None else "blend"
     reference = float(getattr(material, "alpha_test_reference", 0.5)) if material is not None else 0.5
     # the render's beauty is premultiplied (transparent film)

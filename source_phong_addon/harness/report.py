@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..core.ambient_cube import AmbientCube
+from ..core.errors import SourcePhongError
 from ..core.lights import Light
 from ..core.model import GBuffer, evaluate
 from ..core.params import Exponent, SourceMaterial
@@ -707,7 +708,7 @@ def run_report(out: Path, materials: Sequence[tuple[SourceMaterial, dict[str, Te
                 try:
                     counts = (1, 4, 16) if quick else (anchor_counts if mode in ANCHOR_MODES else full_counts)[engine]
                     rows = time_sweep(stage, material, textures, mode, counts)
-                except Exception as exc:  # one bad material is listed, the report goes on
+                except (SourcePhongError, OSError) as exc:  # one bad material is listed, the report goes on
                     summary["images"].append({"material": material.path, "engine": engine, "mode": mode,
                                               "error": f"{type(exc).__name__}: {exc}"})
                     continue

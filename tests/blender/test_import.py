@@ -401,3 +401,35 @@ def test_the_same_file_through_symlinks_updates_one_material(empty_scene, tmp_pa
         again = import_vmt(alias, lights=[])
         assert again.updated and again.material.name == name
     assert sum("source_phong_vmt" in m for m in bpy.data.materials) == 1
+
+
+def _batch_args(tmp_path):
+    import argparse
+
+    return argparse.Namespace(out=tmp_path / "lib.blend", textures="pack", root=[], game=None,
+                              profile="sdk2013-mp", quiet=True)
+
+
+def test_a_batch_lists_a_bad_vmt_and_goes_on(empty_scene, tmp_path):
+    from source_phong_addon.commands.import_cmd import import_files
+
+    bad = tmp_path / "bad.vmt"
+    bad.write_text("# a readme saved as .vmt\n")  # refused (not a material), never imported best-effort
+    summary = import_files([bad, SAMPLES[0]], _batch_args(tmp_path))
+    assert summary["imported"] == 1
+    assert [f["path"] for f in summary["failed"]] == [str(bad)]
+    assert f"{bad}:" in summary["failed"][0]["error"]
+
+
+def test_a_batch_does_not_swallow_a_programming_error(empty_scene, tmp_path, monkeypatch):
+    """Only bad input (SourcePhongError, OSError) is listed as failed; a bug stops the batch."""
+    from source_phong_addon.blender import importer
+    from source_phong_addon.commands.import_cmd import import_files
+
+    def broken(*args, **kwargs):
+        raise TypeError("a bug in the node builder")
+
+    monkeypatch.setattr(importer, "build_material", broken)
+    with pytest.raises(TypeError, match="a bug in the node builder"):
+        import_files([SAMPLES[0]], _batch_args(tmp_path))
+    assert not (tmp_path / "lib.blend").exists()

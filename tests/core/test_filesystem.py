@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from sourcepp import vpkpp
 
+from source_phong_addon.core.errors import SourcePhongError
 from source_phong_addon.core.filesystem import GameFileSystem, PathEscapeError, normalise_path
 
 
@@ -159,10 +160,18 @@ def test_for_vmt_puts_the_vmt_tree_first(tmp_path: Path, game: Path):
 
 
 def test_missing_root_is_an_error(tmp_path: Path):
-    with pytest.raises(FileNotFoundError):
+    """A bad root is the user's input: a SourcePhongError naming it, and still the
+    FileNotFoundError / ValueError it was for callers that catch those."""
+    with pytest.raises(FileNotFoundError) as missing:
         GameFileSystem([tmp_path / "nope"])
-    with pytest.raises(FileNotFoundError):
+    assert isinstance(missing.value, SourcePhongError) and missing.value.path == str(tmp_path / "nope")
+    with pytest.raises(FileNotFoundError) as no_gameinfo:
         GameFileSystem(game=tmp_path)
+    assert isinstance(no_gameinfo.value, SourcePhongError)
+    readme = write(tmp_path / "readme.txt", b"not a root")
+    with pytest.raises(SourcePhongError, match="a search root must be a folder") as not_a_root:
+        GameFileSystem([readme])
+    assert isinstance(not_a_root.value, ValueError) and not_a_root.value.path == str(readme)
 
 
 def test_lookups_are_indexed(tmp_path: Path, monkeypatch):

@@ -136,7 +136,7 @@ def test_agrees_with_srctools_on_the_corpus(any_corpus):
         text = decode(path.read_bytes())
         try:
             theirs = Keyvalues.parse(text, str(path), allow_escapes=False)
-        except Exception:
+        except Exception:  # broad on purpose: srctools refuses some files with its own error types
             continue
         ours = parse(text, str(path))
         assert [(r.key.lower(), flat_ours(r)) for r in ours.roots] == [

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import pytest
 
+from source_phong_addon.core.errors import SourcePhongError
 from source_phong_addon.core.filesystem import GameFileSystem
 from source_phong_addon.core.keyvalues import VMTSyntaxError
 from source_phong_addon.core.profiles import PROFILES
@@ -297,3 +298,12 @@ def test_corpus_patch_free_files_evaluate(any_corpus):
         assert m.shader
         n += 1
     assert n >= 97  # the shipped subset (tests/fixtures) has 97, the full corpus 135
+
+
+def test_a_missing_vmt_is_a_source_phong_error(tmp_path):
+    """A VMT that is not there is bad input (listed by a batch), not an OS error that escapes it;
+    it stays a FileNotFoundError for callers that catch that."""
+    missing = tmp_path / "gone.vmt"
+    with pytest.raises(SourcePhongError, match="gone.vmt: no such file") as info:
+        read_vmt(missing)
+    assert isinstance(info.value, FileNotFoundError) and info.value.path == str(missing)
