@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import json
+import difflib
 import os
 from pathlib import Path
 
@@ -166,35 +166,60 @@ def test_light_drivers_follow_the_blender_light(empty_scene):
     assert cone[1] == pytest.approx(1.0 / (cos_inner - cos_outer), rel=1e-4)
 
 
-def _snapshot(tree) -> dict:
-    """Nodes (type, settings, folded constants on unlinked inputs) and links, by creation order."""
-    index = {n.name: i for i, n in enumerate(tree.nodes)}
+UPDATE_SNAPSHOTS = "SOURCE_PHONG_UPDATE_SNAPSHOTS"  # =1 rewrites the goldens (review the diff, commit them)
+SNAPSHOT_PROPS = ("operation", "data_type", "interpolation", "extension", "space", "use_clamp")
+
+
+def _num(x: float) -> str:
+    """6 decimals, trailing zeros dropped, never ``-0`` (io_report's fmtf idea): stable text."""
+    text = f"{float(x):.6f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def _snapshot(tree) -> str:
+    """The group as sorted text, one line per interface input (in socket order), per node
+    (``node 'name' type key=value…``: settings and the constants on unlinked inputs) and per link
+    (``link 'from'.socket -> 'to'.socket``). Nodes and links are sorted, so a diff shows what changed
+    instead of renumbering the file."""
+    lines = [f"group '{tree.name}'"]
+    lines += [f"input '{s.name}' {s.socket_type}" for s in tree.interface.items_tree if s.in_out == "INPUT"]
     nodes = []
     for n in tree.nodes:
-        entry = {"type": n.bl_idname}
-        for prop in ("operation", "data_type", "interpolation", "extension", "space", "use_clamp"):
-            if hasattr(n, prop):
-                entry[prop] = getattr(n, prop)
+        fields = [f"{prop}={getattr(n, prop)}" for prop in SNAPSHOT_PROPS if hasattr(n, prop)]
+        for prop in ("node_tree", "image"):  # which shared group or image a node uses
+            if getattr(n, prop, None) is not None:
+                fields.append(f"{prop}='{getattr(n, prop).name}'")
         if n.bl_idname in ("ShaderNodeMath", "ShaderNodeVectorMath", "ShaderNodeCombineXYZ"):
-            values = {}
-            for i, s in enumerate(n.inputs):
-                if s.enabled and not s.is_linked and hasattr(s, "default_value") and i < 4:
-                    v = s.default_value
-                    values[str(i)] = [round(float(x), 6) for x in v] if hasattr(v, "__len__") else round(float(v), 6)
-            entry["values"] = values
-        nodes.append(entry)
-    links = sorted(
-        [index[lk.from_node.name], lk.from_socket.identifier, index[lk.to_node.name], lk.to_socket.identifier]
-        for lk in tree.links
-    )
-    inputs = [[s.name, s.socket_type] for s in tree.interface.items_tree if s.in_out == "INPUT"]
-    return {"name": tree.name, "inputs": inputs, "nodes": nodes, "links": links}
+            for i, sock in enumerate(n.inputs):
+                if sock.enabled and not sock.is_linked and hasattr(sock, "default_value") and i < 4:
+                    v = sock.default_value
+                    fields.append(f"in{i}=" + (",".join(map(_num, v)) if hasattr(v, "__len__") else _num(v)))
+        nodes.append(" ".join([f"node '{n.name}' {n.bl_idname}", *fields]))
+    links = [f"link '{lk.from_node.name}'.{lk.from_socket.identifier} -> '{lk.to_node.name}'.{lk.to_socket.identifier}"
+             for lk in tree.links]
+    return "\n".join(lines + sorted(nodes) + sorted(links)) + "\n"
+
+
+def _check_golden(got: str, golden: Path) -> None:
+    """``got`` against the text golden; ``SOURCE_PHONG_UPDATE_SNAPSHOTS=1`` rewrites it. A missing
+    golden fails: a test that writes its own expectation and passes checks nothing."""
+    update = f"{UPDATE_SNAPSHOTS}=1 python -m pytest tests/blender/test_nodes.py -k test_sample_group_snapshot"
+    if os.environ.get(UPDATE_SNAPSHOTS) == "1":
+        golden.parent.mkdir(parents=True, exist_ok=True)
+        golden.write_text(got)
+    if not golden.exists():
+        pytest.fail(f"{golden.name}: no golden; create it with `{update}`, review it and commit it")
+    want = golden.read_text()
+    if got != want:
+        diff = "".join(difflib.unified_diff(want.splitlines(True), got.splitlines(True), f"{golden.name} (golden)",
+                                            f"{golden.name} (built)"))
+        pytest.fail(f"{golden.name} differs from the built group:\n{diff}\nif the change is intended: `{update}`")
 
 
 @pytest.mark.parametrize("vmt", sorted(p.name for p in SAMPLE_DIR.rglob("*.vmt")))
 def test_sample_group_snapshot(empty_scene, vmt):
-    """The specialised group of each sample material (3 lights) matches its JSON snapshot.
-    Regenerate with SOURCE_PHONG_UPDATE_SNAPSHOTS=1 after an intended change."""
+    """The specialised group of each sample material (3 lights) matches its text golden
+    (snapshots/<stem>.txt). Regenerate with SOURCE_PHONG_UPDATE_SNAPSHOTS=1 after an intended change."""
     import bpy
 
     from source_phong_addon.blender.nodes import build_group, specialise
@@ -212,11 +237,7 @@ def test_sample_group_snapshot(empty_scene, vmt):
                       clamps={r: im[1:] for r, im in images.items()})
     tree = build_group(spec, bpy, images)
     assert not (_idnames(tree) & DEPRECATED)
-    got = _snapshot(tree)
-    snap = SNAPSHOTS / (Path(vmt).stem + ".json")
-    if os.environ.get("SOURCE_PHONG_UPDATE_SNAPSHOTS") == "1" or not snap.exists():
-        snap.write_text(json.dumps(got, indent=1) + "\n")
-    assert got == json.loads(snap.read_text())
+    _check_golden(_snapshot(tree), SNAPSHOTS / (Path(vmt).stem + ".txt"))
 
 
 def test_no_deprecated_node_types_anywhere(empty_scene):
