@@ -27,7 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models" / "sample"
-SOURCEIO_MS_PER_MATERIAL = 260.0  # quoted in the issue, not re-measured here
+SOURCEIO_MS_PER_MATERIAL = 260.0  # SourceIO's import cost as quoted when this was planned; not re-measured here
 GAMEINFO = """"GameInfo"
 {
     game "Bench"

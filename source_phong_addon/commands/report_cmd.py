@@ -6,7 +6,7 @@ counts, plus the specular-lobe sweep (fit, Cycles OSL lobe, SourceIO / Plumber a
 extreme suite. Writes DIR/report.html (verdicts first, figures embedded), DIR/report.md,
 DIR/summary.json (docs/report.md) and, with matplotlib (``pip install 'source-phong[report]'``),
 DIR/figures/*.png; without it the rest is written and the output says how to get the figures.
-Exit 1 when the issue-6 bounds on the specular lobe are not met.
+Exit 1 when the specular lobe misses its bounds (docs/report.md).
 """
 
 from __future__ import annotations

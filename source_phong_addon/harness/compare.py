@@ -26,7 +26,7 @@ from ..core.model import linear_to_srgb
 from ..core.params import SourceMaterial
 from ..core.texture import Texture
 
-BOUND = 2.0  # issue 5: within 2/255 per channel on every non-silhouette pixel
+BOUND = 2.0  # Source-exact's promise (docs/report.md): within 2/255 per channel on every non-silhouette pixel
 
 
 @dataclass(frozen=True)

@@ -36,9 +36,9 @@ from ..core.texture import Texture
 from .compare import BOUND, interior, metrics, to_8bit
 from .scenes import set_world
 
-SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150] (issue 6 tests)
+SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150]: the exponent range (spec §2.5)
 QUICK_KS = (1.0, 4.0, 16.0, 64.0, 150.0)
-SPECULAR_BOUNDS = {"bsdf_median": 0.05, "bsdf_worst": 0.10, "osl_worst": 0.02}  # issue 6
+SPECULAR_BOUNDS = {"bsdf_median": 0.05, "bsdf_worst": 0.10, "osl_worst": 0.02}  # the verdict bounds (docs/report.md)
 
 
 # --- rendering --------------------------------------------------------------------------------------
@@ -175,7 +175,7 @@ def model_terms(material: SourceMaterial, textures: Mapping[str, Texture], shot:
 
 
 def specular_error(rendered: np.ndarray, expected: np.ndarray, mask: np.ndarray) -> dict[str, float]:
-    """Specular-only error relative to the engine's specular peak (issue 6): RMSE / peak over
+    """Specular-only error relative to the engine's specular peak (docs/blender_lit.md): RMSE / peak over
     ``mask``, max / peak, and the energy ratio sum(rendered) / sum(expected)."""
     r = np.asarray(rendered, dtype=np.float64)[..., :3][mask].mean(axis=-1)
     e = np.asarray(expected, dtype=np.float64)[..., :3][mask].mean(axis=-1)
@@ -380,7 +380,7 @@ QUICK_EXTREMES = tuple(e for e in EXTREMES if e.vmt is not None or e.label in
 BRIGHT = (1e3, 1e5, 1e7)  # light energy factors for the half-float probe
 HALF_MAX = 65504.0
 
-# What the engines cannot do, named in the report where a case goes past the bound (issue 6).
+# What the engines cannot do, named in the report where a case goes past the bound (docs/report.md verdicts).
 LIMITS: Mapping[str, str] = {
     "bright": "EEVEE's beauty is float16: it saturates at 65504 (never Inf). Source-exact clamps its colour "
               "to 65504 before the Emission, so both engines give the same; Blender-lit BSDFs cannot be "

@@ -1,4 +1,4 @@
-"""Blender-lit mode (issue 6): the specular lobe against the model under one point light.
+"""Blender-lit mode (docs/blender_lit.md): the specular lobe against the model under one point light.
 
 Specular RMSE relative to the engine's specular peak, k in [1, 150], on the canonical sphere
 (black world, so only the point light lights the lobe): fitted GGX lobe median <= 5% and

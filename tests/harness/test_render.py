@@ -1,6 +1,6 @@
-"""Renders in Cycles and EEVEE against the model on the render's own G-buffer (issue 5: within
-2/255 per channel, sRGB 8-bit, on every non-silhouette pixel). Renders are small and few; EEVEE
-runs in a subprocess under a timeout (blender_headless.md)."""
+"""Renders in Cycles and EEVEE against the model on the render's own G-buffer (Source-exact's
+bound, docs/report.md: within 2/255 per channel, sRGB 8-bit, on every non-silhouette pixel).
+Renders are small and few; EEVEE runs in a subprocess under a timeout (blender_headless.md)."""
 
 from __future__ import annotations
 
