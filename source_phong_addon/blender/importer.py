@@ -53,11 +53,6 @@ def _resolved_folder(folder: str) -> Path:
     return Path(folder).resolve()
 
 
-def find_imported(path: str | Path) -> Any | None:
-    """The material imported from ``path``, if any."""
-    return _imported_as(material_key(path))
-
-
 def _imported_as(key: str) -> Any | None:
     for mat in bpy.data.materials:
         if mat.get("source_phong_vmt") == key:

@@ -210,11 +210,6 @@ def bind_light(group_node: Any, slot: int, obj: Any) -> None:
         cone.default_value[2] = engine_light(obj).exponent
 
 
-def world_ambient(scene: Any) -> AmbientCube:
-    """The ambient cube of the scene's world (``world_ambient_notes`` with its notes dropped)."""
-    return world_ambient_notes(scene)[0]
-
-
 def world_ambient_notes(scene: Any) -> tuple[AmbientCube, list[str]]:
     """The engine's ambient cube for the scene's world, and a line for what it could not follow.
 

@@ -14,7 +14,7 @@ of a curved surface is not comparable to anything.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -163,7 +163,3 @@ def compare_render(
     ref = Path(reference_exr) if reference_exr else render_exr.with_name(render_exr.stem + ".ref.exr")
     reference(material.path, scene_json, render_exr, ref, material=material, textures=textures)
     return compare_files(render_exr, scene_json, ref, material)
-
-
-def worst_of(results: Sequence[Metrics]) -> float:
-    return max((m.max_all for m in results), default=0.0)
