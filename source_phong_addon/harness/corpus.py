@@ -12,6 +12,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..core.errors import MissingFileError
+
 ENV = "SOURCE_PHONG_CORPUS"
 REPO = Path(__file__).resolve().parents[2]
 
@@ -28,7 +30,7 @@ def corpus_root(repo: Path | None = None) -> Path | None:
             return None
         path = Path(named).expanduser()
         if not path.is_dir():
-            raise FileNotFoundError(f"{ENV}={named}: no such folder")
+            raise MissingFileError("no such folder", f"{ENV}={named}")
         return path
     beside = (repo or REPO).resolve().parent / "shared" / "corpus" / "vmt"
     return beside if beside.is_dir() else None
