@@ -51,10 +51,12 @@ def check(args: argparse.Namespace) -> None:
 
 
 def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:
+    from ..core.filesystem import check_vmt_file
     from ..core.ingest import load
     from ..harness.compare import compare_render
     from ..harness.render import render_material
 
+    check_vmt_file(vmt)  # as the importer: a readme or a VTF is refused, never rendered best-effort
     material, textures, warnings = load(vmt, roots=args.root, game=args.game, profile=args.profile)
     result = render_material(material, textures, scene_name=args.scene, engine=args.engine,
                              samples=args.samples, resolution=args.resolution, out=out, uber=args.uber,
