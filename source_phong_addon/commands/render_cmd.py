@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from .. import cli
+from ..core.errors import SourcePhongError
 
 HELP = "render a material (or every .vmt in a folder) headless on a canonical scene"
 
@@ -50,10 +51,12 @@ def check(args: argparse.Namespace) -> None:
 
 
 def render_one(args: argparse.Namespace, vmt: Path, out: Path, compare: bool) -> dict:
+    from ..core.filesystem import check_vmt_file
     from ..core.ingest import load
     from ..harness.compare import compare_render
     from ..harness.render import render_material
 
+    check_vmt_file(vmt)  # as the importer: a readme or a VTF is refused, never rendered best-effort
     material, textures, warnings = load(vmt, roots=args.root, game=args.game, profile=args.profile)
     result = render_material(material, textures, scene_name=args.scene, engine=args.engine,
                              samples=args.samples, resolution=args.resolution, out=out, uber=args.uber,
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out or path.with_suffix(".exr").name)
         try:
             entry = render_one(args, path, out, compare=False)
-        except (ValueError, OSError) as exc:
+        except (SourcePhongError, OSError) as exc:
             cli.emit(args, {"material": str(path), "error": str(exc)}, f"{path}: {exc}")
             return cli.EXIT_FAILED
         entry.pop("_beauty")
@@ -101,7 +104,7 @@ def run_folder(args: argparse.Namespace, folder: Path) -> int:
         target = out / (str(rel).replace("/", "__") + ".exr")
         try:
             entry = render_one(args, vmt, target, compare=True)
-        except Exception as exc:  # a batch goes on past a bad file and lists it
+        except (SourcePhongError, OSError) as exc:  # a bad file is listed; a bug stops the batch
             failed.append({"material": str(vmt), "error": f"{type(exc).__name__}: {exc}"})
             lines.append(f"FAILED {rel}: {exc}")
             continue

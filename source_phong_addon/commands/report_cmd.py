@@ -6,7 +6,7 @@ counts, plus the specular-lobe sweep (fit, Cycles OSL lobe, SourceIO / Plumber a
 extreme suite. Writes DIR/report.html (verdicts first, figures embedded), DIR/report.md,
 DIR/summary.json (docs/report.md) and, with matplotlib (``pip install 'source-phong[report]'``),
 DIR/figures/*.png; without it the rest is written and the output says how to get the figures.
-Exit 1 when the issue-6 bounds on the specular lobe are not met.
+Exit 1 when the specular lobe misses its bounds (docs/report.md).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from .. import cli
+from ..core.errors import SourcePhongError
 
 HELP = "render the accuracy report: error against time, both modes, both engines, anchors, extremes"
 REPO = Path(__file__).resolve().parents[2]
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     for p in paths[: max(limit, len(args.vmt))]:
         try:
             m, tex, _ = load(p)
-        except Exception as exc:  # listed in the output
+        except (SourcePhongError, OSError) as exc:  # a bad file is listed in the output
             skipped.append(f"{p}: {exc}")
             continue
         materials.append((m, tex))

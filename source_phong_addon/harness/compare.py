@@ -14,18 +14,19 @@ of a curved surface is not comparable to anything.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..core.errors import SourcePhongError
 from ..core.model import linear_to_srgb
 from ..core.params import SourceMaterial
 from ..core.texture import Texture
 
-BOUND = 2.0  # issue 5: within 2/255 per channel on every non-silhouette pixel
+BOUND = 2.0  # Source-exact's promise (docs/report.md): within 2/255 per channel on every non-silhouette pixel
 
 
 @dataclass(frozen=True)
@@ -131,13 +132,13 @@ def compare_files(render_exr: str | Path, scene_json: str | Path, reference_exr:
     scene = read_scene(scene_json)
     gbuffer, beauty = read_gbuffer(render_exr, scene.gbuffer)
     if beauty is None:
-        raise ValueError(f"{render_exr}: the scene's layout names no beauty layer to compare")
+        raise SourcePhongError("the scene's layout names no beauty layer to compare", str(render_exr))
     ref = read_exr(reference_exr)
     try:
         rgb = np.stack([ref[f"Reference.{c}"] for c in "RGB"], axis=-1).astype(np.float64)
         alpha = ref["Reference.A"].astype(np.float64)
     except KeyError as exc:
-        raise ValueError(f"{reference_exr}: no channel {exc} (expected Reference.R/G/B/A)") from None
+        raise SourcePhongError(f"no channel {exc} (expected Reference.R/G/B/A)", str(reference_exr)) from None
     mode = opacity(material) if material is not None else "blend"
     reference = float(getattr(material, "alpha_test_reference", 0.5)) if material is not None else 0.5
     # the render's beauty is premultiplied (transparent film)
@@ -162,7 +163,3 @@ def compare_render(
     ref = Path(reference_exr) if reference_exr else render_exr.with_name(render_exr.stem + ".ref.exr")
     reference(material.path, scene_json, render_exr, ref, material=material, textures=textures)
     return compare_files(render_exr, scene_json, ref, material)
-
-
-def worst_of(results: Sequence[Metrics]) -> float:
-    return max((m.max_all for m in results), default=0.0)
