@@ -10,6 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .. import cluster
 from ..cli import EXIT_FAILED, EXIT_OK, UsageError, emit
 
 HELP = "import VMT files or whole folders into a .blend library (materials, shared node groups, images)"
@@ -26,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=1, help="worker processes (each imports a shard)")
     p.add_argument("--shard", default="1/1", help="K/N: import only the K-th of N equal shares (1-based)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    cluster.add_arguments(p)
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -75,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
     files = shard_of(collect(args.paths), k, n)
-    if args.jobs > 1 and len(files) > 1:
+    if cluster.requested(args):
+        summary = cluster.run_import(args, files)
+    elif args.jobs > 1 and len(files) > 1:
         summary = _run_parallel(args, files)
     else:
         summary = import_files(files, args)
@@ -149,7 +153,7 @@ def _store_images(out: Path, how: str) -> None:
 
 def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     """Each worker imports one shard into its own .blend; the parent appends and de-duplicates."""
-    import bpy
+    import json
 
     t0 = time.perf_counter()
     jobs = min(args.jobs, len(files))
@@ -157,31 +161,45 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         procs = []
         for j in range(jobs):
             part = Path(tmp) / f"part{j}.blend"
-            cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
-                   "--out", str(part), "--shard", f"{j + 1}/{jobs}", "--profile", args.profile,
-                   "--textures", "pack", "--json", "--quiet"]
-            for r in args.root:
-                cmd += ["--root", str(r)]
-            if args.game:
-                cmd += ["--game", str(args.game)]
+            cmd = shard_command(args, files, j + 1, jobs, part)
             procs.append((part, subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=dict(os.environ))))
-        import json
-
         parts = []
         for part, proc in procs:
             out, _ = proc.communicate()
             parts.append((part, json.loads(out[out.index("{"):]) if "{" in out else None))
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        for part, _ in parts:
-            if part.exists():
-                with bpy.data.libraries.load(str(part), link=False) as (src, dst):
-                    dst.materials = list(src.materials)
-        _merge_duplicates()
-        for mat in bpy.data.materials:
-            mat.use_fake_user = True
-        _store_images(args.out, args.textures)
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+        return merge_parts(args, files, parts, t0)
+
+
+def shard_command(args: argparse.Namespace, files: list[Path], k: int, n: int, part: Path,
+                  python: str | None = None) -> list[str]:
+    """The command line that imports shard ``k``/``n`` of ``files`` into ``part`` (a JSON summary on stdout)."""
+    cmd = [python or sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
+           "--out", str(part), "--shard", f"{k}/{n}", "--profile", args.profile,
+           "--textures", "pack", "--json", "--quiet"]
+    for r in args.root:
+        cmd += ["--root", str(r)]
+    if args.game:
+        cmd += ["--game", str(args.game)]
+    return cmd
+
+
+def merge_parts(args: argparse.Namespace, files: list[Path], parts: list[tuple[Path, dict | None]],
+                t0: float) -> dict:
+    """Append the materials of each shard's .blend (``parts``: path and its JSON summary, None for a
+    worker that failed), map shared groups and images back onto one, save ``args.out``."""
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    for part, _ in parts:
+        if part.exists():
+            with bpy.data.libraries.load(str(part), link=False) as (src, dst):
+                dst.materials = list(src.materials)
+    _merge_duplicates()
+    for mat in bpy.data.materials:
+        mat.use_fake_user = True
+    _store_images(args.out, args.textures)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
     seconds = time.perf_counter() - t0
     summaries = [s for _, s in parts if s]
     failed = [f for s in summaries for f in s["failed"]]

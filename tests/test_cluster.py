@@ -1,0 +1,94 @@
+"""source_phong_addon.cluster: batch import on a 2-worker Dask LocalCluster gives the library and the
+summary one process gives (shards as subprocesses on the workers, merged by import_cmd.merge_parts)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from source_phong_addon.cli import UsageError
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models"
+
+# Everything a library holds that a shard could get wrong: each material with its VMT and the node
+# groups it uses, each group's nodes, and each image's size, kind and a hash of its texels.
+DESCRIBE_LIBRARY = """
+import bpy, hashlib, json, sys
+import numpy as np
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+def groups_of(tree):
+    return sorted(n.node_tree.name for n in tree.nodes if n.bl_idname == "ShaderNodeGroup" and n.node_tree)
+mats = sorted([m.name, m.get("source_phong_vmt"), groups_of(m.node_tree) if m.node_tree else [],
+               sorted(n.image.name for n in m.node_tree.nodes if n.bl_idname == "ShaderNodeTexImage" and n.image)]
+              for m in bpy.data.materials)
+groups = sorted([g.name, sorted(n.bl_idname for n in g.nodes), groups_of(g)] for g in bpy.data.node_groups)
+imgs = []
+for im in bpy.data.images:
+    px = np.empty(len(im.pixels), np.float32)
+    im.pixels.foreach_get(px)
+    imgs.append([im.name, list(im.size), im.is_float, im.packed_file is not None, hashlib.sha256(px).hexdigest()])
+print("RESULT" + json.dumps([mats, groups, sorted(imgs)]))
+"""
+
+
+def _import(out: Path, *extra: str) -> dict:
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", str(SAMPLE_DIR), "--out", str(out),
+                          "--json", "--quiet", *extra], capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert "{" in run.stdout, run.stderr[-3000:]
+    return json.loads(run.stdout[run.stdout.index("{"):])
+
+
+def _describe(library: Path) -> list:
+    run = subprocess.run([sys.executable, "-c", DESCRIBE_LIBRARY, str(library)], capture_output=True, text=True,
+                         cwd=REPO, timeout=300)
+    line = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
+    assert line, run.stderr[-3000:]
+    return json.loads(line[-1][6:])
+
+
+@pytest.mark.bpy
+def test_two_local_dask_workers_give_the_library_one_process_gives(tmp_path):
+    pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed]) is not installed")
+    one = _import(tmp_path / "one.blend")
+    dask = _import(tmp_path / "dask.blend", "--cluster", "local:2", "--shards", "3")
+    assert dask["shards"] == 3 and dask["workers"] == 2
+    for key in ("total", "imported", "warnings", "failed"):
+        assert dask[key] == one[key], key
+    assert one["imported"] == one["total"] >= 8 and not one["failed"]
+    lib_one, lib_dask = _describe(tmp_path / "one.blend"), _describe(tmp_path / "dask.blend")
+    mats, groups, imgs = lib_one
+    assert len(mats) == one["imported"] and groups and len(imgs) >= 8
+    assert lib_dask == lib_one
+    assert not [im[0] for im in imgs if im[0][-4:-3] == "." and im[0][-3:].isdigit()]  # no "x.001" copies
+
+
+def test_local_cluster_spec_is_checked():
+    from source_phong_addon.cluster import parse_local
+
+    assert parse_local("local:3") == 3
+    for bad in ("local:0", "local", "remote:2", "local:x", "2"):
+        with pytest.raises(UsageError, match="local:N"):
+            parse_local(bad)
+
+
+@pytest.mark.bpy
+def test_jobs_and_cluster_together_is_a_usage_error(tmp_path):
+    pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed]) is not installed")
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon", "import", str(SAMPLE_DIR), "--out",
+                          str(tmp_path / "x.blend"), "--cluster", "local:2", "--jobs", "2"], capture_output=True,
+                         text=True, cwd=REPO, timeout=300)
+    assert run.returncode == 2 and "--jobs" in run.stderr
+    assert not (tmp_path / "x.blend").exists()
+
+
+def test_cluster_module_imports_neither_bpy_nor_dask():
+    code = ("import sys; import source_phong_addon.cluster; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('bpy', 'dask', 'distributed')))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "[]"
