@@ -22,6 +22,38 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+SAMPLES = REPO / "sample_vmts"
+
+
+def default_corpus() -> Path:
+    """The shared corpus beside the checkout, else the repo's sample materials."""
+    corpus = REPO.parent / "shared" / "corpus" / "vmt"
+    return corpus if corpus.is_dir() else SAMPLES
+
+
+def replicate(corpus: Path, copies: int, into: Path) -> Path:
+    """``copies`` copies of ``corpus`` under distinct paths (into/copy_00/..., each with its own
+    materials root, so no material or texture is shared between copies): VMTs copied, everything
+    else hard-linked where the file system allows (same bytes, distinct paths)."""
+    import os
+    import shutil
+
+    for i in range(copies):
+        dest = into / f"copy_{i:02d}"
+        for src in corpus.rglob("*"):
+            target = dest / src.relative_to(corpus)
+            if src.is_dir():
+                target.mkdir(parents=True, exist_ok=True)
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            if src.suffix.lower() == ".vmt":
+                shutil.copyfile(src, target)
+                continue
+            try:
+                os.link(src, target)
+            except OSError:
+                shutil.copyfile(src, target)
+    return into
 SOURCEIO_MS_PER_MATERIAL = 260.0  # quoted in issue 7 (median, measured there, not here)
 
 

@@ -46,6 +46,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a folder the workers and this client share, for the shards' .blend files "
                         "(default: a temporary folder with local:N; with --scheduler the workers send "
                         "the files back through Dask)")
+    g.add_argument("--asset-library", action="store_true",
+                   help="keep the shards' .blend files in --parts-dir as an asset library (materials marked "
+                        "as assets) and write --out as a file linking them, instead of merging")
 
 
 def requested(args: argparse.Namespace) -> bool:
@@ -114,12 +117,14 @@ def run_shard(cmd: list[str], part: str, send_back: bool) -> dict:
 
 def run_import(args: argparse.Namespace, files: list[Path]) -> dict:
     """``source-phong import`` with ``--scheduler``/``--cluster``: the shards on Dask, the merge here."""
-    from .commands.import_cmd import merge_parts
+    from .commands.import_cmd import merge_parts, summarise_parts
 
     if getattr(args, "jobs", 1) != 1:
         raise UsageError("--jobs runs local processes; with --scheduler/--cluster the workers are Dask's")
     if args.shards is not None and args.shards < 1:
         raise UsageError("--shards must be >= 1")
+    if args.asset_library and args.parts_dir is None:
+        raise UsageError("--asset-library keeps the shards' files: give --parts-dir")
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         send_back = args.parts_dir is None and not getattr(args, "cluster", None)
@@ -127,7 +132,13 @@ def run_import(args: argparse.Namespace, files: list[Path]) -> dict:
         with client_for(args) as client:
             threads = sum(client.nthreads().values()) or 1
             parts = run_shards(client, args, files, folder.resolve(), send_back)
-        summary = merge_parts(args, files, parts, t0)  # the workers are gone: the merge has the cores
+        shard_seconds = time.perf_counter() - t0
+        if args.asset_library:
+            summary = summarise_parts(args.out, files, parts, t0)
+            summary["index"] = index_parts([p for p, _ in parts if p.exists()], args.out)
+        else:
+            summary = merge_parts(args, files, parts, t0)  # the workers are gone: the merge has the cores
+    summary["shard_seconds"] = shard_seconds  # cluster start + every shard; the rest is the merge
     summary["shards"] = len(parts)
     summary["workers"] = threads
     return summary
@@ -166,3 +177,111 @@ def run_shards(client: Any, args: argparse.Namespace, files: list[Path], folder:
         parts.append((k, part, result["summary"]))
     parts.sort(key=lambda p: p[0])  # merged in shard order, whoever finished first
     return [(part, summary) for _, part, summary in parts]
+
+
+# --- the parts a farm leaves: one merged library, or an asset library of the parts -----------------
+
+# One catalog for every imported material, the same in every part and index (uuid5 of a fixed name).
+CATALOG_ID = str(uuid.uuid5(uuid.NAMESPACE_URL, "source-phong:catalog:materials"))
+CATALOG_PATH = "Source Phong/Materials"
+
+
+def read_part_summaries(parts: list[Path]) -> list[tuple[Path, dict | None]]:
+    """Each part with the JSON summary its shard printed (``part_K.json`` beside ``part_K.blend``,
+    what a farm task redirects ``--json`` into), None where there is none or it is unreadable."""
+    import json
+
+    out = []
+    for part in parts:
+        summary_file = part.with_suffix(".json")
+        try:
+            text = summary_file.read_text()
+            summary = json.loads(text[text.index("{"):])
+        except (OSError, ValueError):
+            summary = None
+        out.append((part, summary if part.exists() else None))
+    return out
+
+
+def merge_files(parts: list[Path], out: Path, textures: str = "pack") -> dict:
+    """Merge shard libraries into ``out`` with the import command's own merge (``--jobs``)."""
+    from .commands.import_cmd import merge_parts
+
+    t0 = time.perf_counter()
+    pairs = read_part_summaries(parts)
+    summary = merge_parts(argparse.Namespace(out=out, textures=textures), [], pairs, t0)
+    summary["total"] = sum(s["total"] for _, s in pairs if s) + sum(1 for _, s in pairs if s is None)
+    return summary
+
+
+def index_parts(parts: list[Path], out: Path) -> dict:
+    """An asset library of the shard libraries, without merging them: every imported material in each
+    part is marked as an asset in the catalog ``Source Phong/Materials`` (each part saved in place),
+    the folder of ``out`` gets the catalog file, and ``out`` links every material of every part (relative
+    paths), so one file opens the whole batch and the Asset Browser, pointed at the folder, lists it."""
+    import bpy
+
+    t0 = time.perf_counter()
+    out = out.resolve()
+    count = 0
+    prefs = bpy.context.preferences.filepaths
+    versions, prefs.save_version = prefs.save_version, 0  # no part_K.blend1 backups in the library
+    for part in parts:
+        bpy.ops.wm.open_mainfile(filepath=str(part.resolve()))
+        for mat in bpy.data.materials:
+            if "source_phong_vmt" not in mat:
+                continue
+            if mat.asset_data is None:
+                mat.asset_mark()
+            mat.asset_data.catalog_id = CATALOG_ID
+            mat.asset_data.description = f"Source engine material {mat['source_phong_vmt']}"
+            mat.asset_data.tags.new("Source Phong", skip_if_exists=True)
+            count += 1
+        bpy.ops.wm.save_mainfile(compress=False)
+    prefs.save_version = versions
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cats = out.parent / "blender_assets.cats.txt"
+    if not cats.exists():
+        cats.write_text(f"VERSION 1\n\n{CATALOG_ID}:{CATALOG_PATH}:{CATALOG_PATH.replace('/', '-')}\n")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    for part in parts:
+        with bpy.data.libraries.load(str(part.resolve()), link=True, relative=True) as (src, dst):
+            dst.materials = list(src.materials)
+    # A linked datablock is written only while something uses it (a fake user does not count for
+    # linked data): the scene holds one ID property per material.
+    bpy.context.scene["source_phong_index"] = {mat.name: mat for mat in bpy.data.materials}
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=False, relative_remap=True)
+    return {"out": str(out), "parts": [str(p) for p in parts], "materials": count,
+            "seconds": time.perf_counter() - t0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m source_phong_addon.cluster merge|index --out FILE PART.blend...``: the last step of a
+    farm job whose tasks each ran ``source-phong import ... --shard K/N --out part_K.blend``."""
+    import json
+
+    ap = argparse.ArgumentParser(prog="python -m source_phong_addon.cluster", description=main.__doc__)
+    sub = ap.add_subparsers(dest="step", required=True)
+    merge = sub.add_parser("merge", help="append every part into one library (as --jobs does)")
+    merge.add_argument("--textures", choices=("pack", "save"), default="pack")
+    index = sub.add_parser("index", help="mark the parts' materials as assets and write a file linking them")
+    for p in (merge, index):
+        p.add_argument("--out", type=Path, required=True)
+        p.add_argument("parts", nargs="+", type=Path)
+    args = ap.parse_args(argv)
+    missing = [str(p) for p in args.parts if not p.is_file()]
+    if args.step == "index" and missing:
+        ap.exit(2, f"no such part: {', '.join(missing)}\n")
+    if args.step == "merge":
+        summary = merge_files(args.parts, args.out, args.textures)
+    else:
+        summary = index_parts(args.parts, args.out)
+    json.dump(summary, sys.stdout, indent=2, default=str)
+    sys.stdout.write("\n")
+    return 0 if not summary.get("failed") else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from .cli import exit_process
+
+    exit_process(main())

@@ -92,3 +92,59 @@ def test_cluster_module_imports_neither_bpy_nor_dask():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "[]"
+
+
+@pytest.mark.bpy
+def test_farm_shards_merged_by_the_merge_step_give_the_one_process_library(tmp_path):
+    """What a farm job runs (docs/cluster.md): each task one ``--shard K/N`` import with its summary
+    redirected beside the part, then ``python -m source_phong_addon.cluster merge``."""
+    one = _import(tmp_path / "one.blend")
+    parts = []
+    for k in (1, 2):
+        part = tmp_path / "parts" / f"part_{k}.blend"
+        summary = _import(part, "--shard", f"{k}/2")
+        part.with_suffix(".json").write_text(json.dumps(summary))
+        parts.append(str(part))
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon.cluster", "merge", "--out",
+                          str(tmp_path / "merged.blend"), *parts], capture_output=True, text=True, cwd=REPO,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    merged = json.loads(run.stdout[run.stdout.index("{"):])
+    for key in ("total", "imported", "warnings", "failed"):
+        assert merged[key] == one[key], key
+    assert _describe(tmp_path / "merged.blend") == _describe(tmp_path / "one.blend")
+
+
+LIST_INDEX = """
+import bpy, json, sys
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+mats = sorted([m.name, m.library.filepath if m.library else None, m.node_tree is not None]
+              for m in bpy.data.materials)
+libs = sorted(lib.filepath for lib in bpy.data.libraries)
+bpy.ops.wm.open_mainfile(filepath=sys.argv[2])
+assets = sorted([m.name, m.asset_data.catalog_id if m.asset_data else None] for m in bpy.data.materials)
+print("RESULT" + json.dumps([mats, libs, assets]))
+"""
+
+
+@pytest.mark.bpy
+def test_asset_library_keeps_the_shards_and_links_them_in_one_index(tmp_path):
+    pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed]) is not installed")
+    from source_phong_addon.cluster import CATALOG_ID
+
+    lib = tmp_path / "library"
+    summary = _import(lib / "index.blend", "--cluster", "local:2", "--parts-dir", str(lib), "--asset-library")
+    assert summary["imported"] == summary["total"] >= 8 and not summary["failed"]
+    parts = sorted(lib.glob("part_*.blend"))
+    assert [p.name for p in parts] == ["part_1_of_2.blend", "part_2_of_2.blend"]
+    assert CATALOG_ID in (lib / "blender_assets.cats.txt").read_text()
+    run = subprocess.run([sys.executable, "-c", LIST_INDEX, str(lib / "index.blend"), str(parts[0])],
+                         capture_output=True, text=True, cwd=REPO, timeout=300)
+    line = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
+    assert line, run.stderr[-3000:]
+    mats, libs, assets = json.loads(line[-1][6:])
+    assert len(mats) == summary["imported"]
+    assert all(path in ("//part_1_of_2.blend", "//part_2_of_2.blend") and tree for _, path, tree in mats)
+    assert libs == ["//part_1_of_2.blend", "//part_2_of_2.blend"]
+    assert assets and all(cat == CATALOG_ID for _, cat in assets)
+    assert summary["index"]["materials"] == summary["imported"]

@@ -200,12 +200,17 @@ def merge_parts(args: argparse.Namespace, files: list[Path], parts: list[tuple[P
     _store_images(args.out, args.textures)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+    return summarise_parts(args.out, files, parts, t0)
+
+
+def summarise_parts(out: Path, files: list[Path], parts: list[tuple[Path, dict | None]], t0: float) -> dict:
+    """The shards' JSON summaries as one, for the batch of ``files`` begun at ``t0``."""
     seconds = time.perf_counter() - t0
     summaries = [s for _, s in parts if s]
     failed = [f for s in summaries for f in s["failed"]]
     failed += [{"path": str(p), "error": "worker failed"} for p, s in parts if s is None]
     imported = sum(s["imported"] for s in summaries)
-    return {"out": str(args.out), "total": len(files), "imported": imported,
+    return {"out": str(out), "total": len(files), "imported": imported,
             "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
             "materials_per_s": imported / seconds if seconds else 0.0}
 
