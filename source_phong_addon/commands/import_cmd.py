@@ -216,13 +216,39 @@ def summarise_parts(out: Path, files: list[Path], parts: list[tuple[Path, dict |
 
 
 def _merge_duplicates() -> None:
-    """Appending shards duplicates shared datablocks as 'Name.001': map them back onto one."""
+    """Appending shards duplicates the datablocks they share: map each copy back onto one.
+
+    Images are the same image when their key is (source file, colour space, size:
+    blender.images.image_key), whatever their names (two textures may share a name); node groups when
+    their names are, 'Name.001' being the appended copy of 'Name' (a group is named by what it
+    computes). The copies' users are the materials' and groups' nodes: those are re-pointed in one
+    pass and the copies removed together (ID.user_remap per copy scans all of Main each time)."""
     import bpy
 
-    for collection in (bpy.data.node_groups, bpy.data.images):
-        by_name = {block.name: block for block in collection}
-        for block in list(collection):
-            stem, _, suffix = block.name.rpartition(".")
-            if stem and suffix.isdigit() and len(suffix) == 3 and stem in by_name:
-                block.user_remap(by_name[stem])
-                collection.remove(block)
+    from ..blender.images import KEY
+
+    remap: dict = {}
+    first: dict = {}
+    for image in bpy.data.images:
+        key = image.get(KEY)
+        if key is not None and first.setdefault(key, image) != image:
+            remap[image] = first[key]
+    by_name = {group.name: group for group in bpy.data.node_groups}
+    for group in bpy.data.node_groups:
+        stem, _, suffix = group.name.rpartition(".")
+        if stem and suffix.isdigit() and len(suffix) == 3 and stem in by_name:
+            remap[group] = by_name[stem]
+    if not remap:
+        return
+    trees = [mat.node_tree for mat in bpy.data.materials if mat.node_tree] + list(bpy.data.node_groups)
+    for tree in trees:
+        for node in tree.nodes:
+            image = getattr(node, "image", None)
+            if image is not None and image in remap:
+                node.image = remap[image]
+            if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None and node.node_tree in remap:
+                node.node_tree = remap[node.node_tree]
+    for block, keep in remap.items():
+        if block.users > int(block.use_fake_user):  # a user the pass above does not know
+            block.user_remap(keep)
+    bpy.data.batch_remove(list(remap))
