@@ -9,7 +9,7 @@ Each variant runs in a fresh process (no compiled shader carried over; Mesa's on
 is switched off with MESA_SHADER_CACHE_DISABLE, or a second run would read the first one's). In
 each: the canonical lights and ambient (harness/scenes.py), the same 50 small UV spheres in a 10 x 5
 grid, one material each; then the first EEVEE render (1 sample: every shader compiled before the
-frame finishes) and the best of two re-renders. First frame minus re-render is the compile time of
+frame finishes) and a re-render. First frame minus re-render is the compile time of
 the 50 materials. ``--per-material``: the objects are then made renderable one at a time, each
 render compiling one more material: the median and max of those increments are the per-material
 compile time. Targets: Source-exact first frame <= 1.0x Principled's; specialised groups compile
@@ -103,7 +103,7 @@ def child(args) -> None:
     per = []
     if not args.per_material:
         first = render_seconds()
-        again = min(render_seconds() for _ in range(2))
+        again = render_seconds()
     else:  # its own process: no shader of the first frame is cached (GPU passes are shared by source)
         for ob in objects:
             ob.hide_render = True

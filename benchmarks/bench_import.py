@@ -243,7 +243,7 @@ bpy.ops.wm.read_factory_settings(use_empty=True)
 register()
 bpy.ops.mesh.primitive_uv_sphere_add()
 t = time.perf_counter()
-result = bpy.ops.import_scene.source_phong_vmt(filepath={vmt!r})
+result = bpy.ops.import_scene.source_phong_vmt(filepath={vmt!r}, assign=True)
 seconds = time.perf_counter() - t
 ob = bpy.context.active_object
 mat = ob.active_material

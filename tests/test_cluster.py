@@ -113,6 +113,29 @@ def test_farm_shards_merged_by_the_merge_step_give_the_one_process_library(tmp_p
     for key in ("total", "imported", "warnings", "failed"):
         assert merged[key] == one[key], key
     assert _describe(tmp_path / "merged.blend") == _describe(tmp_path / "one.blend")
+    # the same parts as an asset library instead: marked in place, one index linking them
+    index = tmp_path / "parts" / "index.blend"
+    run = subprocess.run([sys.executable, "-m", "source_phong_addon.cluster", "index", "--out", str(index), *parts],
+                         capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    _check_index(index, parts, one["imported"])
+
+
+def _check_index(index: Path, parts: list[str], imported: int) -> None:
+    from source_phong_addon.cluster import CATALOG_ID
+
+    assert CATALOG_ID in (index.parent / "blender_assets.cats.txt").read_text()
+    run = subprocess.run([sys.executable, "-c", LIST_INDEX, str(index), parts[0]], capture_output=True, text=True,
+                         cwd=REPO, timeout=300)
+    line = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
+    assert line, run.stderr[-3000:]
+    mats, libs, assets = json.loads(line[-1][6:])
+    names = sorted("//" + Path(p).name for p in parts)
+    assert len(mats) == imported
+    assert all(path in names and tree for _, path, tree in mats)
+    assert libs == names
+    assert assets and all(cat == CATALOG_ID for _, cat in assets)
+    assert not list(index.parent.glob("*.blend1"))  # no backups left in the library
 
 
 LIST_INDEX = """
@@ -130,21 +153,10 @@ print("RESULT" + json.dumps([mats, libs, assets]))
 @pytest.mark.bpy
 def test_asset_library_keeps_the_shards_and_links_them_in_one_index(tmp_path):
     pytest.importorskip("distributed", reason="the 'cluster' extra (dask[distributed]) is not installed")
-    from source_phong_addon.cluster import CATALOG_ID
-
     lib = tmp_path / "library"
     summary = _import(lib / "index.blend", "--cluster", "local:2", "--parts-dir", str(lib), "--asset-library")
     assert summary["imported"] == summary["total"] >= 8 and not summary["failed"]
-    parts = sorted(lib.glob("part_*.blend"))
-    assert [p.name for p in parts] == ["part_1_of_2.blend", "part_2_of_2.blend"]
-    assert CATALOG_ID in (lib / "blender_assets.cats.txt").read_text()
-    run = subprocess.run([sys.executable, "-c", LIST_INDEX, str(lib / "index.blend"), str(parts[0])],
-                         capture_output=True, text=True, cwd=REPO, timeout=300)
-    line = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT")]
-    assert line, run.stderr[-3000:]
-    mats, libs, assets = json.loads(line[-1][6:])
-    assert len(mats) == summary["imported"]
-    assert all(path in ("//part_1_of_2.blend", "//part_2_of_2.blend") and tree for _, path, tree in mats)
-    assert libs == ["//part_1_of_2.blend", "//part_2_of_2.blend"]
-    assert assets and all(cat == CATALOG_ID for _, cat in assets)
+    parts = sorted(str(p) for p in lib.glob("part_*.blend"))
+    assert [Path(p).name for p in parts] == ["part_1_of_2.blend", "part_2_of_2.blend"]
+    _check_index(lib / "index.blend", parts, summary["imported"])
     assert summary["index"]["materials"] == summary["imported"]
