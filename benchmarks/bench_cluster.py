@@ -25,9 +25,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_import import REPO, default_corpus, replicate  # noqa: E402
 
 
-def import_on(folder: Path, workers: int, out: Path) -> dict:
+def import_on(folder: Path, workers: int, out: Path, asset_library: bool = False) -> dict:
     cmd = [sys.executable, "-m", "source_phong_addon", "import", str(folder), "--out", str(out), "--json",
            "--quiet", "--cluster", f"local:{workers}"]
+    if asset_library:  # the parts kept beside the index, linked, not merged
+        cmd += ["--parts-dir", str(out.parent / out.stem), "--asset-library"]
     t = time.perf_counter()
     run = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
     wall = time.perf_counter() - t
@@ -44,8 +46,11 @@ def main() -> int:
     ap.add_argument("--copies", type=int, default=10, help="copies of the corpus (distinct paths)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--min-materials", type=int, default=500)
+    ap.add_argument("--asset-library", action="store_true",
+                    help="shards kept and linked into one index (--asset-library) instead of merged")
     args = ap.parse_args()
-    print(f"corpus {args.corpus} x{args.copies}; {os.cpu_count()} cores; load average "
+    print(f"corpus {args.corpus} x{args.copies}; {'asset library (index)' if args.asset_library else 'merged'}; "
+          f"{os.cpu_count()} cores; load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())} before the run")
     with tempfile.TemporaryDirectory(prefix="bench_cluster_") as tmp:
         batch = replicate(args.corpus, args.copies, Path(tmp) / "batch")
@@ -54,12 +59,14 @@ def main() -> int:
             raise SystemExit(f"only {count} VMTs; raise --copies to reach {args.min_materials}")
         results = {}
         for n in args.workers:
-            results[n] = import_on(batch, n, Path(tmp) / f"library_{n}.blend")
+            out = Path(tmp) / f"library_{n}" / "index.blend" if args.asset_library else Path(tmp) / f"library_{n}.blend"
+            results[n] = import_on(batch, n, out, args.asset_library)
     base = results[args.workers[0]]
     for n, r in results.items():
         merge = r["seconds"] - r["shard_seconds"]
         print(f"local:{n}: {r['imported']}/{r['total']} materials in {r['seconds']:.1f} s "
-              f"(shards {r['shard_seconds']:.1f} s over {r['shards']} shard(s), merge + save {merge:.1f} s; "
+              f"(shards {r['shard_seconds']:.1f} s over {r['shards']} shard(s), "
+              f"{'index' if args.asset_library else 'merge + save'} {merge:.1f} s; "
               f"{r['wall']:.1f} s with process start), {r['materials_per_s']:.1f} materials/s, "
               f"speed-up {base['seconds'] / r['seconds']:.2f}x (shards alone "
               f"{base['shard_seconds'] / r['shard_seconds']:.2f}x)")

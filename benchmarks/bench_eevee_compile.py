@@ -81,11 +81,15 @@ def build(variant: str, materials: list, resolution: int):
     return canon.scene, objects
 
 
-def render_seconds() -> float:
+def render_seconds(cpu: list | None = None) -> float:
+    """Wall seconds of one render; its process CPU seconds (Mesa's llvmpipe threads included: less
+    swayed by other jobs on a shared machine) appended to ``cpu``."""
     import bpy
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     bpy.ops.render.render()
+    if cpu is not None:
+        cpu.append(time.process_time() - c)
     return time.perf_counter() - t
 
 
@@ -100,10 +104,10 @@ def child(args) -> None:
                  if n.bl_idname == "ShaderNodeGroup" and n.node_tree) + len(ob.active_material.node_tree.nodes)
              for ob in objects]
     first = again = 0.0
-    per = []
+    per, cpu = [], []
     if not args.per_material:
-        first = render_seconds()
-        again = render_seconds()
+        first = render_seconds(cpu)
+        again = render_seconds(cpu)
     else:  # its own process: no shader of the first frame is cached (GPU passes are shared by source)
         for ob in objects:
             ob.hide_render = True
@@ -112,7 +116,7 @@ def child(args) -> None:
             ob.hide_render = False
             per.append(render_seconds() - base)
     print("RESULT " + json.dumps({"variant": args.child, "materials": len(materials), "build": built,
-                                  "first": first, "again": again, "per_material": per,
+                                  "first": first, "again": again, "cpu": cpu, "per_material": per,
                                   "nodes_median": statistics.median(nodes) if nodes else 0,
                                   "bpy": bpy.app.version_string}))
 
@@ -152,14 +156,17 @@ def main() -> int:
         compile_s = max(r["first"] - r["again"], 0.0)
         line = (f"  {v:10s} first frame {r['first']:7.2f} s, re-render {r['again']:.2f} s, compile "
                 f"{compile_s:6.2f} s ({1e3 * compile_s / max(r['materials'], 1):.0f} ms/material); "
-                f"nodes/material median {r['nodes_median']:.0f}; build {r['build']:.2f} s")
+                f"nodes/material median {r['nodes_median']:.0f}; build {r['build']:.2f} s; CPU first "
+                f"{r['cpu'][0]:.2f} s, re-render {r['cpu'][1]:.2f} s")
         if r["per_material"]:
             per = r["per_material"]
             line += f"; one at a time: median {1e3 * statistics.median(per):.0f} ms, max {1e3 * max(per):.0f} ms"
         print(line)
     if "source" in results and "principled" in results:
         ratio = results["source"]["first"] / results["principled"]["first"]
-        print(f"first frame source / principled: {ratio:.2f}x, target <= 1.0x: {'MET' if ratio <= 1.0 else 'MISSED'}")
+        cpu = results["source"]["cpu"][0] / results["principled"]["cpu"][0]
+        print(f"first frame source / principled: {ratio:.2f}x wall, {cpu:.2f}x CPU, target <= 1.0x: "
+              f"{'MET' if max(ratio, cpu) <= 1.0 else 'MISSED'}")
     if "source" in results and "uber" in results:
         s = results["source"]["first"] - results["source"]["again"]
         u = results["uber"]["first"] - results["uber"]["again"]
