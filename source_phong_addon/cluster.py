@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import socket
 import subprocess
 import sys
 import tempfile
@@ -52,7 +53,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def requested(args: argparse.Namespace) -> bool:
-    return bool(getattr(args, "scheduler", None) or getattr(args, "cluster", None))
+    """Whether to run on Dask; the Dask-only options without --scheduler/--cluster are a usage error."""
+    on_dask = bool(getattr(args, "scheduler", None) or getattr(args, "cluster", None))
+    if not on_dask:
+        given = [flag for flag, value in (("--shards", getattr(args, "shards", None)),
+                                          ("--parts-dir", getattr(args, "parts_dir", None)),
+                                          ("--asset-library", getattr(args, "asset_library", False))) if value]
+        if given:
+            raise UsageError(f"{', '.join(given)} need --scheduler or --cluster")
+    return on_dask
 
 
 def parse_local(text: str) -> int:
@@ -112,7 +121,7 @@ def run_shard(cmd: list[str], part: str, send_back: bool) -> dict:
 
         shutil.rmtree(local.parent, ignore_errors=True)
     return {"summary": summary, "returncode": proc.returncode, "stderr": proc.stderr[-2000:], "data": data,
-            "seconds": time.perf_counter() - t0, "host": os.uname().nodename}
+            "seconds": time.perf_counter() - t0, "host": socket.gethostname()}
 
 
 def run_import(args: argparse.Namespace, files: list[Path]) -> dict:

@@ -160,3 +160,14 @@ def test_asset_library_keeps_the_shards_and_links_them_in_one_index(tmp_path):
     assert [Path(p).name for p in parts] == ["part_1_of_2.blend", "part_2_of_2.blend"]
     _check_index(lib / "index.blend", parts, summary["imported"])
     assert summary["index"]["materials"] == summary["imported"]
+
+
+@pytest.mark.parametrize("flags", [["--shards", "2"], ["--asset-library"], ["--parts-dir", "x"]])
+def test_dask_options_without_a_cluster_are_a_usage_error(tmp_path, flags):
+    from source_phong_addon.cli import build_parser
+    from source_phong_addon.cluster import requested
+
+    args = build_parser().parse_args(["import", str(SAMPLE_DIR), "--out", str(tmp_path / "x.blend"), *flags])
+    with pytest.raises(UsageError, match="--scheduler or --cluster"):
+        requested(args)
+    assert requested(build_parser().parse_args(["import", "x", "--out", "y", "--cluster", "local:2", *flags]))
