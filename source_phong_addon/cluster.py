@@ -143,8 +143,9 @@ def run_import(args: argparse.Namespace, files: list[Path]) -> dict:
             parts = run_shards(client, args, files, folder.resolve(), send_back)
         shard_seconds = time.perf_counter() - t0
         if args.asset_library:
-            summary = summarise_parts(args.out, files, parts, t0)
-            summary["index"] = index_parts([p for p, _ in parts if p.exists()], args.out)
+            index = index_parts([p for p, _ in parts if p.exists()], args.out)
+            summary = summarise_parts(args.out, files, parts, t0)  # its seconds include the index
+            summary["index"] = index
         else:
             summary = merge_parts(args, files, parts, t0)  # the workers are gone: the merge has the cores
     summary["shard_seconds"] = shard_seconds  # cluster start + every shard; the rest is the merge
