@@ -170,10 +170,9 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
         return merge_parts(args, files, parts, t0)
 
 
-def shard_command(args: argparse.Namespace, files: list[Path], k: int, n: int, part: Path,
-                  python: str | None = None) -> list[str]:
+def shard_command(args: argparse.Namespace, files: list[Path], k: int, n: int, part: Path) -> list[str]:
     """The command line that imports shard ``k``/``n`` of ``files`` into ``part`` (a JSON summary on stdout)."""
-    cmd = [python or sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
+    cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
            "--out", str(part), "--shard", f"{k}/{n}", "--profile", args.profile,
            "--textures", "pack", "--json", "--quiet"]
     for r in args.root:
