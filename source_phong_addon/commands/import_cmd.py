@@ -188,17 +188,23 @@ def merge_parts(args: argparse.Namespace, files: list[Path], parts: list[tuple[P
     worker that failed), map shared groups and images back onto one, save ``args.out``."""
     import bpy
 
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    for part, _ in parts:
-        if part.exists():
-            with bpy.data.libraries.load(str(part), link=False) as (src, dst):
-                dst.materials = list(src.materials)
+    # The first part is opened, not appended: Blender's append slows with every datablock Main
+    # already holds, so the largest share of the work is the one that costs nothing.
+    present = [part for part, _ in parts if part.exists()]
+    if present:
+        bpy.ops.wm.open_mainfile(filepath=str(present[0].resolve()))
+    else:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    for part in present[1:]:
+        with bpy.data.libraries.load(str(part), link=False) as (src, dst):
+            dst.materials = list(src.materials)
     _merge_duplicates()
     for mat in bpy.data.materials:
         mat.use_fake_user = True
     _store_images(args.out, args.textures)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False)
+    # _store_images wrote the paths relative to --out already; the open file is the first part
+    bpy.ops.wm.save_as_mainfile(filepath=str(args.out.resolve()), compress=False, relative_remap=False)
     return summarise_parts(args.out, files, parts, t0)
 
 
