@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .. import cluster
 from ..cli import EXIT_FAILED, EXIT_OK, WORKER_ENV, UsageError, emit
 from ..core.errors import SourcePhongError
 
@@ -246,7 +247,9 @@ def save_library(out: Path) -> None:
     try:
         try:
             _stage("library-start")
-            result = bpy.ops.wm.save_as_mainfile(filepath=str(tmp), compress=False)
+            # relative_remap off: image paths are already relative to out (_store_images), and after a
+            # --jobs merge the open file is the first part, elsewhere
+            result = bpy.ops.wm.save_as_mainfile(filepath=str(tmp), compress=False, relative_remap=False)
             if "FINISHED" not in result or not tmp.is_file():
                 raise OSError(f"Blender did not write the file ({', '.join(result)})")
             _stage("library-written")
@@ -274,6 +277,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=1, help="worker processes (each imports a shard)")
     p.add_argument("--shard", default="1/1", help="K/N: import only the K-th of N equal shares (1-based)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    cluster.add_arguments(p)
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -340,7 +344,9 @@ def run(args: argparse.Namespace) -> int:
     files = shard_of(all_files, k, n)
     if engine and args.jobs > 1:
         raise UsageError("engine paths are imported with --jobs 1")
-    if args.jobs > 1 and len(files) > 1:
+    if cluster.requested(args):
+        summary = cluster.run_import(args, files)
+    elif args.jobs > 1 and len(files) > 1:
         summary = _run_parallel(args, files)
     else:
         summary = import_files(files, args, engine=engine if k == 1 else [])
@@ -446,7 +452,7 @@ def _store_images(out: Path, how: str) -> None:
 
 def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     """Each worker imports one shard into its own .blend; the parent appends and de-duplicates."""
-    import bpy
+    import json
 
     t0 = time.perf_counter()
     jobs = min(args.jobs, len(files))
@@ -456,13 +462,7 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
     try:
         for j in range(jobs):
             part = Path(tmp) / f"part{j}.blend"
-            cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
-                   "--out", str(part), "--shard", f"{j + 1}/{jobs}", "--profile", args.profile,
-                   "--textures", "pack", "--json", "--quiet"]
-            for r in args.root:
-                cmd += ["--root", str(r)]
-            if args.game:
-                cmd += ["--game", str(args.game)]
+            cmd = shard_command(args, files, j + 1, jobs, part)
             env = {k: v for k, v in os.environ.items() if k not in (_KILL_AT, _KILL_WORKER)}
             if os.environ.get(_KILL_WORKER):
                 env[_KILL_AT] = os.environ[_KILL_WORKER]
@@ -471,8 +471,6 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
                 start_new_session=True,  # Ctrl-C reaches the parent only; it stops the workers
                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)))
         _stage("workers")
-        import json
-
         parts = []
         for j, (part, proc) in enumerate(procs):
             out, _ = proc.communicate()
@@ -485,24 +483,55 @@ def _run_parallel(args: argparse.Namespace, files: list[Path]) -> dict:
                 raise SourcePhongError(f"worker {j + 1} of {jobs} stopped ({how}); the library was not written",
                                        str(args.out))
             parts.append((part, summary))
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        for part, _ in parts:
-            if part.exists():
-                with bpy.data.libraries.load(str(part), link=False) as (src, dst):
-                    dst.materials = list(src.materials)
-        _merge_duplicates()
-        for mat in bpy.data.materials:
-            mat.use_fake_user = True
-        write_outputs(args.out, args.textures)
+        return merge_parts(args, files, parts, t0)
     finally:
         _stop(procs)
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def shard_command(args: argparse.Namespace, files: list[Path], k: int, n: int, part: Path) -> list[str]:
+    """The command line that imports shard ``k``/``n`` of ``files`` into ``part`` (a JSON summary on stdout)."""
+    cmd = [sys.executable, "-m", __package__.rsplit(".", 1)[0], "import", *map(str, files),
+           "--out", str(part), "--shard", f"{k}/{n}", "--profile", args.profile,
+           "--textures", "pack", "--json", "--quiet"]
+    for r in args.root:
+        cmd += ["--root", str(r)]
+    if args.game:
+        cmd += ["--game", str(args.game)]
+    return cmd
+
+
+def merge_parts(args: argparse.Namespace, files: list[Path], parts: list[tuple[Path, dict | None]],
+                t0: float) -> dict:
+    """Append the materials of each shard's .blend (``parts``: path and its JSON summary, None for a
+    worker that failed), map shared groups and images back onto one, save ``args.out``."""
+    import bpy
+
+    # The first part is opened, not appended: Blender's append slows with every datablock Main
+    # already holds, so the largest share of the work is the one that costs nothing.
+    present = [part for part, _ in parts if part.exists()]
+    if present:
+        bpy.ops.wm.open_mainfile(filepath=str(present[0].resolve()))
+    else:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    for part in present[1:]:
+        with bpy.data.libraries.load(str(part), link=False) as (src, dst):
+            dst.materials = list(src.materials)
+    _merge_duplicates()
+    for mat in bpy.data.materials:
+        mat.use_fake_user = True
+    write_outputs(args.out, args.textures)
+    return summarise_parts(args.out, files, parts, t0)
+
+
+def summarise_parts(out: Path, files: list[Path], parts: list[tuple[Path, dict | None]], t0: float) -> dict:
+    """The shards' JSON summaries as one, for the batch of ``files`` begun at ``t0``."""
     seconds = time.perf_counter() - t0
     summaries = [s for _, s in parts if s]
     failed = [f for s in summaries for f in s["failed"]]
     failed += [{"path": str(p), "error": "worker failed"} for p, s in parts if s is None]
     imported = sum(s["imported"] for s in summaries)
-    return {"out": str(args.out), "total": len(files), "imported": imported,
+    return {"out": str(out), "total": len(files), "imported": imported,
             "warnings": sum(s["warnings"] for s in summaries), "failed": failed, "seconds": seconds,
             "materials_per_s": imported / seconds if seconds else 0.0,
             "files": sorted((f for s in summaries for f in s["files"]), key=lambda f: f["path"])}
@@ -536,13 +565,39 @@ def _stop(procs: list[tuple[Path, subprocess.Popen]]) -> None:
 
 
 def _merge_duplicates() -> None:
-    """Appending shards duplicates shared datablocks as 'Name.001': map them back onto one."""
+    """Appending shards duplicates the datablocks they share: map each copy back onto one.
+
+    Images are the same image when their key is (source file, colour space, size:
+    blender.images.image_key), whatever their names (two textures may share a name); node groups when
+    their names are, 'Name.001' being the appended copy of 'Name' (a group is named by what it
+    computes). The copies' users are the materials' and groups' nodes: those are re-pointed in one
+    pass and the copies removed together (ID.user_remap per copy scans all of Main each time)."""
     import bpy
 
-    for collection in (bpy.data.node_groups, bpy.data.images):
-        by_name = {block.name: block for block in collection}
-        for block in list(collection):
-            stem, _, suffix = block.name.rpartition(".")
-            if stem and suffix.isdigit() and len(suffix) == 3 and stem in by_name:
-                block.user_remap(by_name[stem])
-                collection.remove(block)
+    from ..blender.images import KEY
+
+    remap: dict = {}
+    first: dict = {}
+    for image in bpy.data.images:
+        key = image.get(KEY)
+        if key is not None and first.setdefault(key, image) != image:
+            remap[image] = first[key]
+    by_name = {group.name: group for group in bpy.data.node_groups}
+    for group in bpy.data.node_groups:
+        stem, _, suffix = group.name.rpartition(".")
+        if stem and suffix.isdigit() and len(suffix) == 3 and stem in by_name:
+            remap[group] = by_name[stem]
+    if not remap:
+        return
+    trees = [mat.node_tree for mat in bpy.data.materials if mat.node_tree] + list(bpy.data.node_groups)
+    for tree in trees:
+        for node in tree.nodes:
+            image = getattr(node, "image", None)
+            if image is not None and image in remap:
+                node.image = remap[image]
+            if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None and node.node_tree in remap:
+                node.node_tree = remap[node.node_tree]
+    for block, keep in remap.items():
+        if block.users > int(block.use_fake_user):  # a user the pass above does not know
+            block.user_remap(keep)
+    bpy.data.batch_remove(list(remap))
