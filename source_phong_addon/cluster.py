@@ -166,7 +166,7 @@ def run_shards(client: Any, args: argparse.Namespace, files: list[Path], folder:
     # A worker's working folder is not ours: absolute paths. The whole batch is named by its folders
     # when it can be (a game's 10^5 file names would overflow a command line); each shard then
     # lists them itself, in the same sorted order (import_cmd.collect).
-    named = [p.absolute() for p in (args.paths if args.shard == "1/1" else files)]
+    named = [Path(p).absolute() for p in (args.paths if args.shard == "1/1" else files)]
     token = uuid.uuid4().hex[:8]
     futures = {}
     for k in range(1, n + 1):
