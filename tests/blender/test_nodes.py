@@ -592,6 +592,32 @@ def test_back_faces_are_culled_unless_nocull(empty_scene, render_cycles, nocull)
 # --- the same rules in EEVEE (one subprocess renders every case: EEVEE is slow, and may hang) ----
 
 EEVEE_TIMEOUT = 600
+
+# $detail cases (core/detail.py, SDK 2013 common_ps_fxc.h TextureCombine / ...PostLighting), here
+# because the EEVEE case list below names two of them; the Cycles test is at the end of the file.
+
+DETAIL_WRONG = {0: 1, 1: 0, 2: 1, 5: 1, 6: 5}  # each mode's known-wrong variant: another mode
+
+
+def _detail_texture(n=8):
+    """A smooth, wrapping detail texture (values around the mod2x neutral 0.5) with varying alpha."""
+    u = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    px = np.ones((n, n, 4), np.float32)
+    px[..., 0] = 0.5 + 0.3 * np.sin(u)[None]
+    px[..., 1] = 0.5 + 0.25 * np.cos(u)[:, None]
+    px[..., 2] = 0.45
+    px[..., 3] = (0.6 + 0.4 * np.sin(u))[:, None]
+    return px
+
+
+def _detail_case(mode, factor=0.7, **kw):
+    from source_phong_addon.core.params import Detail
+
+    m = _lit_material(roles=("base", "detail"), detail=Detail(scale=1.5, blend_mode=mode, blend_factor=factor), **kw)
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "detail": _tex("detail", _detail_texture())}
+    return m, tex
+
+
 # EEVEE writes its beauty as float16: one half-float step (2^-11 relative) of a value <= 1 is at
 # most 255 * (1.055 / 2.4) * 2^-11 = 0.055 sRGB levels; two steps leave room for llvmpipe's
 # float32 exp2/log2 in pow (blender_headless.md measured 0.046 against float64).
@@ -613,6 +639,8 @@ def _eevee_cases() -> dict:
     cases["flat_normal"] = (_lit_material(exponent=Exponent("constant", 4.0), boost=4.0, fresnel_ranges=(1.0,) * 3),
                             {"base": _tex("base", np.full((2, 2, 4), 0.1), "sRGB")})
     cases["srgb_checker"] = (_albedo_only(), {"base": _tex("base", _checker(), "sRGB")})
+    for mode in (0, 6):  # $detail: raw mod2x before the lighting, sRGB threshold fade after it
+        cases[f"detail_{mode}"] = _detail_case(mode)
     for mode in ("translucent", "alphatest", "additive_translucent"):
         m, tex = _opacity_case()
         cases[mode] = (_with(m, **OPACITY_CASES[mode][0]), tex)
@@ -821,3 +849,23 @@ def test_eevee_culls_back_faces_unless_nocull(eevee_renders, nocull):
     alpha = eevee_renders[f"backface_{nocull}"]
     assert alpha.max() == (1.0 if nocull else 0.0)
     assert (alpha == 1.0).sum() > (RES * RES // 8 if nocull else -1)
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("mode, factor", [(mode, 0.7) for mode in sorted(DETAIL_WRONG)] + [(6, 0.3)])
+def test_detail_blends_as_the_model(empty_scene, tmp_path, mode, factor):
+    """$detail at base UV x $detailscale (v down), raw for mode 0 and sRGB otherwise (spec §2.14),
+    combined before the lighting (0-2) or after it (5, 6; factor 0.3 takes mode 6's f < 0.5
+    branch): the render matches core.model; the model with another blend mode is the known-wrong
+    variant. Without $detail, or without its texture, no detail combo."""
+    from source_phong_addon.blender.nodes import specialise
+
+    m, tex = _detail_case(mode, factor)
+    r = _render_plane(m, tex, tmp_path)
+    assert f"d{mode}" in r.node_group.split()
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    wrong = dataclasses.replace(m, detail=dataclasses.replace(m.detail, blend_mode=DETAIL_WRONG[mode]))
+    assert _error(r, _model(wrong, tex, r).rgb) > 3.0
+    plain = dataclasses.replace(m, detail=None)
+    assert specialise(plain, KINDS).detail == -1
+    assert specialise(m, KINDS, roles=frozenset({"base"})).detail == -1  # no texture: no combo

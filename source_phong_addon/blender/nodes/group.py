@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from . import detail as detail_nodes
 from .graph import Graph, Value, is_const
 from .sampling import bilinear, cube
 from .specialise import Specialisation
@@ -64,6 +65,8 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
             # bias = min / max (0 if max = 0), scale = 1 - bias, brightness = max
             s.append(("Selfillum Fresnel", _VECTOR, (0.0, 1.0, 1.0)))  # (bias, scale, exponent)
             s.append(("Selfillum Brightness", _FLOAT, 1.0))
+    if spec.detail >= 0:
+        s += list(detail_nodes.INPUTS)  # the detail texel (decoded by mode) and $detailblendfactor
     for face in AMBIENT_FACES:
         s.append((f"Ambient {face}", _COLOR, (0.0, 0.0, 0.0, 1.0)))
     for i, kind in enumerate(spec.lights):
@@ -178,8 +181,7 @@ class _ShaderBody:
         P = geo.outputs["Position"]
         V = geo.outputs["Incoming"]  # spec §2.1: V = normalize(E - P); Incoming is unit, towards the eye
         N = self.input("Normal")
-        base: Value = self.input("Base Color") if spec.base else (1.0, 1.0, 1.0)
-        base_a: Value = self.input("Base Alpha") if spec.base else 1.0
+        base, base_a = self.base_colour()
         mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
         e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
         e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
@@ -277,6 +279,7 @@ class _ShaderBody:
         Dc = g.vmul(albedo, D)
         if spec.selfillum:
             Dc = self.selfillum(Dc, albedo, base_a, V)
+        Dc = self.detail(Dc, detail_nodes.post_lighting)  # modes 5, 6: after self-illumination
 
         # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
         if spec.rim:
@@ -297,6 +300,20 @@ class _ShaderBody:
             alpha = 1.0
         g.feed(self.out.inputs["Color"], color)
         g.feed(self.out.inputs["Alpha"], alpha)
+
+    def base_colour(self) -> tuple[Value, Value]:
+        """spec §7 step 1: the linear base (white without a texture), then TextureCombine modes
+        0..2 (core.model.base_colour; common_ps_fxc.h); the alpha is unchanged by those modes."""
+        base: Value = self.input("Base Color") if self.spec.base else (1.0, 1.0, 1.0)
+        base_a: Value = self.input("Base Alpha") if self.spec.base else 1.0
+        return self.detail(base, detail_nodes.combine), base_a
+
+    def detail(self, rgb: Value, op: Any) -> Value:
+        """``op`` (detail.combine or detail.post_lighting) of ``rgb`` with the detail inputs."""
+        if self.spec.detail < 0:
+            return rgb
+        return op(self.g, self.spec.detail, rgb, self.input("Detail"), self.input("Detail Alpha"),
+                  self.input("Detail Blend Factor"))
 
     def selfillum(self, Dc: Value, albedo: Value, base_a: Value, V: Value) -> Value:
         """spec §2.9: Dc lerped toward $selfillumtint x albedo, then max(0, Dc)."""

@@ -14,6 +14,7 @@ from ...core.ambient_cube import AmbientCube
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
 from .. import images as images_mod
+from . import detail as detail_nodes
 from .graph import Graph, Value, is_const
 from .group import build_group
 from .sampling import bilinear
@@ -121,8 +122,7 @@ def build_material(
         e_rgb, e_a = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
         g.feed(inputs["Exponent Map"], e_rgb)
         g.feed(inputs["Exponent Map Alpha"], e_a)
-    if spec.selfillum == "mask":
-        g.feed(inputs["Selfillum Mask"], sampled["selfillummask"][0])  # raw rgb, per channel (spec §2.9)
+    _feed_maps(g, node, material, spec, sampled, tex, uv, native)  # selfillum mask, detail
     set_parameters(node, material, spec)
     if spec.envmap:
         si_fresnel = material.selfillum is not None and material.selfillum.fresnel
@@ -159,6 +159,16 @@ def build_material(
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
     return mat
+
+
+def _feed_maps(g: Graph, node: Any, m: SourceMaterial, spec: Specialisation, sampled: Mapping[str, Any],
+               tex: Mapping[str, Texture], uv: Any, native: bool) -> None:
+    """The $selfillummask texel (raw rgb, per channel, spec §2.9) and the $detail lookup at its
+    own UV (nodes/detail.py; the skin shader has no $detailtint: skin_dx9_helper.cpp)."""
+    if spec.selfillum == "mask":
+        g.feed(node.inputs["Selfillum Mask"], sampled["selfillummask"][0])
+    if spec.detail >= 0:
+        detail_nodes.feed(g, node, m, dict(tex), uv, native)
 
 
 def apply_opacity(g: Graph, mat: Any, material: SourceMaterial, shader: Any, alpha: Value,

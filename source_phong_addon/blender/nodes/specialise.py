@@ -14,6 +14,7 @@ from typing import Literal
 
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
+from .detail import mode as detail_mode
 
 LightKind = Literal["point", "spot", "sun"]
 MAX_LIGHTS = 4  # spec §3: NUM_LIGHTS 0..4 on ps_2_b
@@ -44,12 +45,16 @@ class Specialisation:
     luminance_mask: bool = False  # spec §6: mask = lerp(mask, luminance(base), ctrl) (later branches)
     bamask_alpha: bool = False  # alpha = M.a (spec §2.12: bamask, selfillum or blendtint)
     alpha: bool = False  # the material emits alpha (mix with Transparent)
+    detail: int = -1  # DETAIL_BLEND_MODE of $detail (nodes/detail.py), -1: no DETAILTEXTURE combo
     uber: bool = False
 
     @property
     def name(self) -> str:
         """'Source Phong <features> <hash>', stable across sessions (Blender names <= 63 chars)."""
-        digest = hashlib.sha1(repr(sorted(asdict(self).items())).encode()).hexdigest()[:6]
+        fields = asdict(self)
+        if self.detail < 0:  # no detail: the names (and saved files' groups) of before $detail existed
+            del fields["detail"]
+        digest = hashlib.sha1(repr(sorted(fields.items())).encode()).hexdigest()[:6]
         if self.uber:
             return f"Source Phong uber L{len(self.lights)} {digest}"
         parts = ["L" + "".join(k[:2] for k in self.lights) if self.lights else "L0"]
@@ -65,6 +70,7 @@ class Specialisation:
             (not self.half_lambert, "lam"),
             (self.luminance_mask, "lum"),
             (self.alpha, "a"),
+            (self.detail >= 0, f"d{self.detail}"),
         ):
             if flag:
                 parts.append(label)
@@ -87,11 +93,7 @@ def specialise(
     slot without a texture is the engine's stand-in, i.e. a constant (spec §1.1).
     ``clamps``: role -> the (CLAMPS, CLAMPT) flags of the warp textures (default: wrap both).
     """
-    if len(lights) > MAX_LIGHTS:
-        raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
-    for kind in lights:
-        if kind not in ("point", "spot", "sun"):
-            raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
+    _check_lights(lights)
     images = dict(images or {})
     clamps = dict(clamps or {})
     m = material
@@ -141,6 +143,7 @@ def specialise(
             luminance_mask=True,  # ctrl 0 gives the mask unchanged
             bamask_alpha=m.basemap_alpha_phong_mask,
             alpha=uses_alpha(m),
+            detail=detail_mode(m, has("detail")),
             uber=True,
         )
     return Specialisation(
@@ -164,7 +167,16 @@ def specialise(
         luminance_mask=m.luminance_phong_mask != 0.0,
         bamask_alpha=m.basemap_alpha_phong_mask,
         alpha=uses_alpha(m),
+        detail=detail_mode(m, has("detail")),
     )
+
+
+def _check_lights(lights: Sequence[str]) -> None:
+    if len(lights) > MAX_LIGHTS:
+        raise ValueError(f"at most {MAX_LIGHTS} local lights feed the skin shader (spec §3)")
+    for kind in lights:
+        if kind not in ("point", "spot", "sun"):
+            raise ValueError(f"light kind {kind!r}: expected point, spot or sun")
 
 
 def _selfillum(m: SourceMaterial, has_mask: bool) -> Literal["", "alpha", "mask", "fresnel"]:
