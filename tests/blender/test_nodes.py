@@ -869,3 +869,27 @@ def test_detail_blends_as_the_model(empty_scene, tmp_path, mode, factor):
     plain = dataclasses.replace(m, detail=None)
     assert specialise(plain, KINDS).detail == -1
     assert specialise(m, KINDS, roles=frozenset({"base"})).detail == -1  # no texture: no combo
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("mode", sorted(DETAIL_WRONG))
+def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
+    """UnlitGeneric's $detail (vertexlit_and_unlit_generic_ps2x.fxc): the detail x $detailtint
+    combined with the base before the albedo (0-2) or with the albedo before the self-illumination
+    lerp (5, 6), here with $selfillum so the order shows; the render matches core.model (which runs
+    core/unlit.py), and the model with another blend mode is the known-wrong variant."""
+    from source_phong_addon.core.params import Detail
+
+    detail = Detail(scale=1.5, blend_mode=mode, blend_factor=0.7, tint=(1.2, 0.8, 0.6))
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.9, 0.5, 0.25), selfillum=SelfIllum((2.0, 1.0, 0.5)), detail=detail,
+                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw")
+                                 for r in ("base", "detail")})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.0), "sRGB"), "detail": _tex("detail", _detail_texture())}
+    r = _render_plane(m, tex, tmp_path)
+    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(f" d{mode}")
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    wrong = dataclasses.replace(m, detail=dataclasses.replace(detail, blend_mode=DETAIL_WRONG[mode]))
+    assert _error(r, _model(wrong, tex, r).rgb) > 3.0
+    untinted = dataclasses.replace(m, detail=dataclasses.replace(detail, tint=(1.0, 1.0, 1.0)))
+    assert _error(r, _model(untinted, tex, r).rgb) > 1.0  # $detailtint applies

@@ -4,8 +4,11 @@ UnlitGeneric runs the same VertexLitGeneric helper with lighting off: the output
 texture (decoded per texel, spec §2.14 / Q5) times M = the gamma table of $color · $color2
 (spec §2.8; the $blendtintbybasealpha lerp), lerped toward $selfillumtint x albedo by the
 self-illumination mask, alpha base.a · $alpha, written with the same opacity rules as the lit
-shader (material.apply_opacity); as core/unlit.py. No ambient cube, lights or specular. $detail
-and $envmap of UnlitGeneric are not built here yet.
+shader (material.apply_opacity); as core/unlit.py. No ambient cube, lights or specular.
+$detail (x $detailtint) is TextureCombine on the base before the albedo and
+TextureCombinePostLighting on the albedo before the self-illumination lerp
+(vertexlit_and_unlit_generic_ps2x.fxc), modes 0, 1, 2, 5, 6 (nodes/detail.py). The envmap of
+UnlitGeneric is not built here yet.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 
 from ...core.params import SourceMaterial
 from ...core.texture import Texture
+from . import detail as detail_nodes
 from .graph import Graph, Value
 
 UNLIT_GROUP = "Source Unlit"
@@ -34,12 +38,13 @@ def _features(m: SourceMaterial, has_mask: bool) -> tuple[bool, bool, str]:
     return uses_alpha(m), blend_tint, selfillum
 
 
-def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str = "") -> Any:
+def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str = "", detail: int = -1) -> Any:
     """Shared per feature set: albedo = base x M (or the $blendtintbybasealpha lerp, spec §2.8),
     lerped toward $selfillumtint x albedo by the mask ($selfillummask rgb or base alpha), no
-    lighting; alpha = M.a x base.a (M.a alone with self-illumination or blend tint)."""
+    lighting; alpha = M.a x base.a (M.a alone with self-illumination or blend tint). ``detail``:
+    the DETAIL_BLEND_MODE (nodes/detail.py), -1 none."""
     name = UNLIT_GROUP + "".join(f" {t}" for f, t in ((alpha, "a"), (blend_tint, "bt"), (selfillum, "si"),
-                                                       (selfillum == "mask", "m")) if f)
+                                                       (selfillum == "mask", "m"), (detail >= 0, f"d{detail}")) if f)
     tree = bpy.data.node_groups.get(name)
     if tree is not None and tree.get("source_phong_version") == _VERSION:
         return tree
@@ -56,6 +61,8 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
         for n, t in inputs:
             item = tree.interface.new_socket(n, in_out="INPUT", socket_type=t)
             item.default_value = (1.0, 1.0, 1.0, 1.0) if t == "NodeSocketColor" else 1.0
+        for n, t, default in detail_nodes.INPUTS if detail >= 0 else ():
+            tree.interface.new_socket(n, in_out="INPUT", socket_type=t).default_value = default
         if blend_tint:
             tree.interface.items_tree["Blend Tint Over Base"].default_value = 0.0
         tree.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
@@ -65,21 +72,25 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
     g = Graph(tree)
     inp, out = g.node("NodeGroupInput"), g.node("NodeGroupOutput")
     base, base_a, M = inp.outputs["Base Color"], inp.outputs["Base Alpha"], inp.outputs["Color"]
+    d = (inp.outputs["Detail"], inp.outputs["Detail Alpha"], inp.outputs["Detail Blend Factor"]) if detail >= 0 \
+        else None
+    if d is not None:
+        base = detail_nodes.combine(g, detail, base, *d)
     if blend_tint:
         albedo = g.vlerp(base, g.vlerp(g.vmul(base, M), M, inp.outputs["Blend Tint Over Base"]), base_a)
     else:
         albedo = g.vmul(base, M)
-    color = albedo
+    color = albedo if d is None else detail_nodes.post_lighting(g, detail, albedo, *d)
     if selfillum:
         lit = g.vmul(inp.outputs["Selfillum Tint"], albedo)
         if selfillum == "mask":  # per RGB channel
             n = g.node("ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)
             g.feed(n.inputs[1], inp.outputs["Selfillum Mask"])
-            g.feed(n.inputs[4], albedo)
+            g.feed(n.inputs[4], color)
             g.feed(n.inputs[5], lit)
             color = n.outputs[1]
         else:
-            color = g.vlerp(albedo, lit, base_a)
+            color = g.vlerp(color, lit, base_a)
     g.feed(out.inputs["Color"], color)
     a: Value = 1.0
     if alpha:
@@ -96,11 +107,12 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     from .material import HALF_MAX, _image_lookup, _material_name, add_gbuffer_aovs, apply_opacity, new_material
     mask_tex = textures.get("selfillummask") if material.has("selfillummask") else None
     alpha, blend_tint, selfillum = _features(material, mask_tex is not None)
+    detail = detail_nodes.mode(material, material.has("detail") and "detail" in textures)
     mat, g = new_material(name or _material_name(material))
     if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
         mat.cycles.emission_sampling = "NONE"
     node = g.node("ShaderNodeGroup")
-    node.node_tree = unlit_group(bpy, alpha, blend_tint, selfillum)
+    node.node_tree = unlit_group(bpy, alpha, blend_tint, selfillum, detail)
     node.name = "Source Phong"  # the one name proxies, panels and the importer look the group node up by
     node.label = "Source Unlit"
     mat["source_phong_group"] = node.node_tree.name
@@ -118,6 +130,8 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
         node.inputs["Selfillum Tint"].default_value = (*material.selfillum.tint, 1.0)
     if selfillum == "mask":
         g.feed(node.inputs["Selfillum Mask"], _image_lookup(g, mask_tex, uv, engine == "cycles")[0])  # raw rgb
+    if detail >= 0:  # detailColor.rgb *= g_DetailTint (vertexlit_and_unlit_generic_ps2x.fxc)
+        detail_nodes.feed(g, node, material, dict(textures), uv, engine == "cycles", tuple(material.detail.tint))
     emit = g.node("ShaderNodeEmission")
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine, base)
