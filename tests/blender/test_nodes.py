@@ -893,3 +893,38 @@ def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
     assert _error(r, _model(wrong, tex, r).rgb) > 3.0
     untinted = dataclasses.replace(m, detail=dataclasses.replace(detail, tint=(1.0, 1.0, 1.0)))
     assert _error(r, _model(untinted, tex, r).rgb) > 1.0  # $detailtint applies
+
+
+def _cube_texture(n=4):
+    """A raw (HDR) envmap cube: each face its own colour ramp across u and v, so the face choice
+    and the face coordinates both show."""
+    u = (np.arange(n) + 0.5) / n
+    faces = np.ones((6, n, n, 4), np.float32)
+    for f in range(6):
+        faces[f, ..., 0] = 0.2 + 0.15 * f + 0.6 * u[None]
+        faces[f, ..., 1] = 0.1 + 1.2 * u[:, None]
+        faces[f, ..., 2] = 0.5 + 0.1 * f
+    return Texture("t/envmap", "envmap", "raw", faces[:1].copy(), source_file="t/envmap", cube_faces=faces[None])
+
+
+@pytest.mark.render
+def test_unlitgeneric_envmap_as_the_model(empty_scene, tmp_path):
+    """UnlitGeneric's envmap (vertexlit_and_unlit_generic_ps2x.fxc): Dc + ENV_MAP_SCALE x cube(R) x
+    $envmaptint, R reflected about the interpolated vertex normal; the render matches core.model;
+    no envmap, and the +Z face (the one the plane reflects into) turned upside down, are the
+    known-wrong variants."""
+    from source_phong_addon.core.params import EnvMap
+
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.4, 0.3, 0.2), envmap=EnvMap(tint=(0.8, 0.6, 1.0), scale=0.5),
+                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw")
+                                 for r in ("base", "envmap")})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "envmap": _cube_texture()}
+    r = _render_plane(m, tex, tmp_path)
+    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(" env")
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    assert _error(r, _model(dataclasses.replace(m, envmap=None), tex, r).rgb) > 10.0
+    faces = tex["envmap"].cube_faces.copy()
+    faces[0, 4] = faces[0, 4, ::-1]
+    flipped = dict(tex, envmap=dataclasses.replace(tex["envmap"], cube_faces=faces))
+    assert _error(r, _model(m, flipped, r).rgb) > 1.0

@@ -7,8 +7,11 @@ self-illumination mask, alpha base.a · $alpha, written with the same opacity ru
 shader (material.apply_opacity); as core/unlit.py. No ambient cube, lights or specular.
 $detail (x $detailtint) is TextureCombine on the base before the albedo and
 TextureCombinePostLighting on the albedo before the self-illumination lerp
-(vertexlit_and_unlit_generic_ps2x.fxc), modes 0, 1, 2, 5, 6 (nodes/detail.py). The envmap of
-UnlitGeneric is not built here yet.
+(vertexlit_and_unlit_generic_ps2x.fxc), modes 0, 1, 2, 5, 6 (nodes/detail.py). $envmap adds
+ENV_MAP_SCALE x cube(R) x $envmaptint, R = 2 N (N·E) - E (N·N) about the interpolated vertex
+normal (CalcReflectionVectorUnnormalized; the cube is sampled in the material, which owns the
+atlas image); $envmapcontrast / $envmapsaturation are not resolved fields (core/unlit.py reads
+their identity defaults), nor are $envmapmask and $basealphaenvmapmask (core/unlit.py warns).
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from . import detail as detail_nodes
 from .graph import Graph, Value
 
 UNLIT_GROUP = "Source Unlit"
+ENVMAP_INPUTS = (("Envmap", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),  # cube(R), linear (images.cube_atlas)
+                 ("Envmap Tint", "NodeSocketColor", (1.0, 1.0, 1.0, 1.0)), ("Envmap Scale", "NodeSocketFloat", 1.0))
 _VERSION = 2
 
 
@@ -38,13 +43,15 @@ def _features(m: SourceMaterial, has_mask: bool) -> tuple[bool, bool, str]:
     return uses_alpha(m), blend_tint, selfillum
 
 
-def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str = "", detail: int = -1) -> Any:
+def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str = "", detail: int = -1,
+                envmap: bool = False) -> Any:
     """Shared per feature set: albedo = base x M (or the $blendtintbybasealpha lerp, spec §2.8),
     lerped toward $selfillumtint x albedo by the mask ($selfillummask rgb or base alpha), no
     lighting; alpha = M.a x base.a (M.a alone with self-illumination or blend tint). ``detail``:
-    the DETAIL_BLEND_MODE (nodes/detail.py), -1 none."""
+    the DETAIL_BLEND_MODE (nodes/detail.py), -1 none; ``envmap``: + cube(R) x tint x scale."""
     name = UNLIT_GROUP + "".join(f" {t}" for f, t in ((alpha, "a"), (blend_tint, "bt"), (selfillum, "si"),
-                                                       (selfillum == "mask", "m"), (detail >= 0, f"d{detail}")) if f)
+                                                       (selfillum == "mask", "m"), (detail >= 0, f"d{detail}"),
+                                                       (envmap, "env")) if f)
     tree = bpy.data.node_groups.get(name)
     if tree is not None and tree.get("source_phong_version") == _VERSION:
         return tree
@@ -61,7 +68,7 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
         for n, t in inputs:
             item = tree.interface.new_socket(n, in_out="INPUT", socket_type=t)
             item.default_value = (1.0, 1.0, 1.0, 1.0) if t == "NodeSocketColor" else 1.0
-        for n, t, default in detail_nodes.INPUTS if detail >= 0 else ():
+        for n, t, default in (detail_nodes.INPUTS if detail >= 0 else ()) + (ENVMAP_INPUTS if envmap else ()):
             tree.interface.new_socket(n, in_out="INPUT", socket_type=t).default_value = default
         if blend_tint:
             tree.interface.items_tree["Blend Tint Over Base"].default_value = 0.0
@@ -91,6 +98,9 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
             color = n.outputs[1]
         else:
             color = g.vlerp(color, lit, base_a)
+    if envmap:  # rgb = Dc + ENV_MAP_SCALE x cube(R) x $envmaptint
+        env = g.vmul(g.vscale(inp.outputs["Envmap"], inp.outputs["Envmap Scale"]), inp.outputs["Envmap Tint"])
+        color = g.vadd(color, env)
     g.feed(out.inputs["Color"], color)
     a: Value = 1.0
     if alpha:
@@ -112,7 +122,9 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
         mat.cycles.emission_sampling = "NONE"
     node = g.node("ShaderNodeGroup")
-    node.node_tree = unlit_group(bpy, alpha, blend_tint, selfillum, detail)
+    env_tex = textures.get("envmap") if material.envmap is not None and material.has("envmap") else None
+    envmap = env_tex is not None and env_tex.is_cubemap and not env_tex.stand_in
+    node.node_tree = unlit_group(bpy, alpha, blend_tint, selfillum, detail, envmap)
     node.name = "Source Phong"  # the one name proxies, panels and the importer look the group node up by
     node.label = "Source Unlit"
     mat["source_phong_group"] = node.node_tree.name
@@ -132,6 +144,8 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
         g.feed(node.inputs["Selfillum Mask"], _image_lookup(g, mask_tex, uv, engine == "cycles")[0])  # raw rgb
     if detail >= 0:  # detailColor.rgb *= g_DetailTint (vertexlit_and_unlit_generic_ps2x.fxc)
         detail_nodes.feed(g, node, material, dict(textures), uv, engine == "cycles", tuple(material.detail.tint))
+    if envmap:
+        _feed_envmap(g, node, material, env_tex)
     emit = g.node("ShaderNodeEmission")
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine, base)
@@ -139,3 +153,19 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     if gbuffer:
         add_gbuffer_aovs(g, g.node("ShaderNodeNewGeometry").outputs["Normal"], uv)
     return mat
+
+
+def _feed_envmap(g: Graph, node: Any, m: SourceMaterial, texture: Texture) -> None:
+    """cube(R) of the envmap atlas (sampling.cube, as core.model's cube lookup), R = 2 N (N·V) - V
+    with N the interpolated vertex normal and V the unit vector to the eye: the direction of the
+    shader's unnormalised 2 N (N·E) - E (N·N), and a cube lookup reads only the direction."""
+    from .. import images as images_mod
+    from .sampling import cube
+
+    geo = g.node("ShaderNodeNewGeometry")
+    N, V = geo.outputs["Normal"], geo.outputs["Incoming"]
+    R = g.vmath("SUBTRACT", g.vscale(N, g.mul(g.dot(N, V), 2.0)), V)
+    g.feed(node.inputs["Envmap"], cube(g, images_mod.cube_atlas(texture), R))
+    assert m.envmap is not None
+    node.inputs["Envmap Tint"].default_value = (*m.envmap.tint, 1.0)
+    node.inputs["Envmap Scale"].default_value = float(m.envmap.scale)
