@@ -188,19 +188,8 @@ class _ShaderBody:
         if spec.luminance_mask:
             mask = g.lerp(mask, luminance(g, base), self.input("Luminance Phong Mask"))
 
-        # spec §2.3 Fresnel ranges
         NdV = g.dot(N, V)
-        f = g.sub(1.0, NdV, clamp=True)
-        f2 = g.mul(f, f)
-        if spec.fresnel == "ranges":
-            x, y, z = g.separate(self.input("Fresnel Ranges"))
-            gg = g.sub(f2, 0.5)
-            lower = g.mul(g.sub(y, x), 2.0)
-            upper = g.mul(g.sub(z, y), 2.0)
-            slope = g.lerp(lower, upper, g.math("GREATER_THAN", gg, 0.0))
-            F = g.add(y, g.mul(gg, slope))
-        else:
-            F = self.input("Fresnel")
+        f2, F = self.fresnel(NdV)
         R = g.vmath("SUBTRACT", g.vscale(N, g.mul(NdV, 2.0)), V)
 
         # spec §2.5 exponent
@@ -300,6 +289,20 @@ class _ShaderBody:
             alpha = 1.0
         g.feed(self.out.inputs["Color"], color)
         g.feed(self.out.inputs["Alpha"], alpha)
+
+    def fresnel(self, NdV: Value) -> tuple[Value, Value]:
+        """spec §2.3 Fresnel ranges: ((1 - N·V)² saturated, F)."""
+        g = self.g
+        f = g.sub(1.0, NdV, clamp=True)
+        f2 = g.mul(f, f)
+        if self.spec.fresnel != "ranges":
+            return f2, self.input("Fresnel")
+        x, y, z = g.separate(self.input("Fresnel Ranges"))
+        gg = g.sub(f2, 0.5)
+        lower = g.mul(g.sub(y, x), 2.0)
+        upper = g.mul(g.sub(z, y), 2.0)
+        slope = g.lerp(lower, upper, g.math("GREATER_THAN", gg, 0.0))
+        return f2, g.add(y, g.mul(gg, slope))
 
     def base_colour(self) -> tuple[Value, Value]:
         """spec §7 step 1: the linear base (white without a texture), then TextureCombine modes

@@ -122,30 +122,7 @@ def specialise(
     selfillum = _selfillum(m, has("selfillummask"))
     mask_input = (mask_source == "base_alpha" and has("base")) or (mask_source == "bump_alpha" and has("bump"))
     if uber:
-        return Specialisation(
-            lights=tuple(lights),
-            base=True,
-            mask="input",
-            exponent="texture" if exponent == "texture" else exponent,
-            exponent_map=True,
-            fresnel="ranges",
-            tint="albedo" if tint == "albedo" else "constant",
-            rim=True,
-            rim_mask=True,
-            lightwarp=images.get("lightwarp", ""),
-            phongwarp=images.get("phongwarp", ""),
-            lightwarp_clamp=clamps.get("lightwarp", (False, False)),
-            phongwarp_clamp=clamps.get("phongwarp", (False, False)),
-            envmap=images.get("envmap", "") if m.envmap is not None else "",
-            selfillum=selfillum,
-            blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
-            half_lambert=bool(m.half_lambert),
-            luminance_mask=True,  # ctrl 0 gives the mask unchanged
-            bamask_alpha=m.basemap_alpha_phong_mask,
-            alpha=uses_alpha(m),
-            detail=detail_mode(m, has("detail")),
-            uber=True,
-        )
+        return _uber(m, lights, exponent, tint, images, clamps, selfillum, has("detail"))
     return Specialisation(
         lights=tuple(lights),
         base=has("base"),
@@ -168,6 +145,37 @@ def specialise(
         bamask_alpha=m.basemap_alpha_phong_mask,
         alpha=uses_alpha(m),
         detail=detail_mode(m, has("detail")),
+    )
+
+
+def _uber(m: SourceMaterial, lights: Sequence[str], exponent: Literal["constant", "texture", "factor"],
+          tint: Literal["none", "constant", "albedo"], images: Mapping[str, str],
+          clamps: Mapping[str, tuple[bool, bool]], selfillum: Literal["", "alpha", "mask", "fresnel"],
+          has_detail: bool) -> Specialisation:
+    """The full group (for comparison): every input, the material's combos where they are structural."""
+    return Specialisation(
+        lights=tuple(lights),
+        base=True,
+        mask="input",
+        exponent="texture" if exponent == "texture" else exponent,
+        exponent_map=True,
+        fresnel="ranges",
+        tint="albedo" if tint == "albedo" else "constant",
+        rim=True,
+        rim_mask=True,
+        lightwarp=images.get("lightwarp", ""),
+        phongwarp=images.get("phongwarp", ""),
+        lightwarp_clamp=clamps.get("lightwarp", (False, False)),
+        phongwarp_clamp=clamps.get("phongwarp", (False, False)),
+        envmap=images.get("envmap", "") if m.envmap is not None else "",
+        selfillum=selfillum,
+        blend_tint=m.blend_tint_by_base_alpha and m.selfillum is None,  # $selfillum wins
+        half_lambert=bool(m.half_lambert),
+        luminance_mask=True,  # ctrl 0 gives the mask unchanged
+        bamask_alpha=m.basemap_alpha_phong_mask,
+        alpha=uses_alpha(m),
+        detail=detail_mode(m, has_detail),
+        uber=True,
     )
 
 
