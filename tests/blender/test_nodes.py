@@ -618,6 +618,37 @@ def _detail_case(mode, factor=0.7, **kw):
     return m, tex
 
 
+def _cube_texture(n=4):
+    """A raw (HDR) envmap cube: each face its own colour ramp across u and v, so the face choice
+    and the face coordinates both show."""
+    u = (np.arange(n) + 0.5) / n
+    faces = np.ones((6, n, n, 4), np.float32)
+    for f in range(6):
+        faces[f, ..., 0] = 0.2 + 0.15 * f + 0.6 * u[None]
+        faces[f, ..., 1] = 0.1 + 1.2 * u[:, None]
+        faces[f, ..., 2] = 0.5 + 0.1 * f
+    return Texture("t/envmap", "envmap", "raw", faces[:1].copy(), source_file="t/envmap", cube_faces=faces[None])
+
+
+
+def _unlit_case(mode=-1, envmap=False):
+    """An UnlitGeneric material with $selfillum (so the detail order shows), $detail (``mode`` >=
+    0, x $detailtint) and/or $envmap, with its textures."""
+    from source_phong_addon.core.params import Detail, EnvMap
+
+    roles = ("base",) + (("detail",) if mode >= 0 else ()) + (("envmap",) if envmap else ())
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.4, 0.3, 0.2), selfillum=SelfIllum((2.0, 1.0, 0.5)),
+                       detail=Detail(scale=1.5, blend_mode=mode, blend_factor=0.7, tint=(1.2, 0.8, 0.6))
+                       if mode >= 0 else None, envmap=EnvMap(tint=(0.8, 0.6, 1.0), scale=0.5) if envmap else None,
+                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw") for r in roles})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.0), "sRGB")}
+    if mode >= 0:
+        tex["detail"] = _tex("detail", _detail_texture())
+    if envmap:
+        tex["envmap"] = _cube_texture()
+    return m, tex
+
 # EEVEE writes its beauty as float16: one half-float step (2^-11 relative) of a value <= 1 is at
 # most 255 * (1.055 / 2.4) * 2^-11 = 0.055 sRGB levels; two steps leave room for llvmpipe's
 # float32 exp2/log2 in pow (blender_headless.md measured 0.046 against float64).
@@ -641,6 +672,7 @@ def _eevee_cases() -> dict:
     cases["srgb_checker"] = (_albedo_only(), {"base": _tex("base", _checker(), "sRGB")})
     for mode in (0, 6):  # $detail: raw mod2x before the lighting, sRGB threshold fade after it
         cases[f"detail_{mode}"] = _detail_case(mode)
+    cases["unlit_detail_envmap"] = _unlit_case(5, envmap=True)
     for mode in ("translucent", "alphatest", "additive_translucent"):
         m, tex = _opacity_case()
         cases[mode] = (_with(m, **OPACITY_CASES[mode][0]), tex)
@@ -878,14 +910,8 @@ def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
     combined with the base before the albedo (0-2) or with the albedo before the self-illumination
     lerp (5, 6), here with $selfillum so the order shows; the render matches core.model (which runs
     core/unlit.py), and the model with another blend mode is the known-wrong variant."""
-    from source_phong_addon.core.params import Detail
-
-    detail = Detail(scale=1.5, blend_mode=mode, blend_factor=0.7, tint=(1.2, 0.8, 0.6))
-    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
-                       color=(0.9, 0.5, 0.25), selfillum=SelfIllum((2.0, 1.0, 0.5)), detail=detail,
-                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw")
-                                 for r in ("base", "detail")})
-    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.0), "sRGB"), "detail": _tex("detail", _detail_texture())}
+    m, tex = _unlit_case(mode)
+    detail = m.detail
     r = _render_plane(m, tex, tmp_path)
     assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(f" d{mode}")
     assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
@@ -895,33 +921,15 @@ def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
     assert _error(r, _model(untinted, tex, r).rgb) > 1.0  # $detailtint applies
 
 
-def _cube_texture(n=4):
-    """A raw (HDR) envmap cube: each face its own colour ramp across u and v, so the face choice
-    and the face coordinates both show."""
-    u = (np.arange(n) + 0.5) / n
-    faces = np.ones((6, n, n, 4), np.float32)
-    for f in range(6):
-        faces[f, ..., 0] = 0.2 + 0.15 * f + 0.6 * u[None]
-        faces[f, ..., 1] = 0.1 + 1.2 * u[:, None]
-        faces[f, ..., 2] = 0.5 + 0.1 * f
-    return Texture("t/envmap", "envmap", "raw", faces[:1].copy(), source_file="t/envmap", cube_faces=faces[None])
-
-
 @pytest.mark.render
 def test_unlitgeneric_envmap_as_the_model(empty_scene, tmp_path):
     """UnlitGeneric's envmap (vertexlit_and_unlit_generic_ps2x.fxc): Dc + ENV_MAP_SCALE x cube(R) x
     $envmaptint, R reflected about the interpolated vertex normal; the render matches core.model;
     no envmap, and the +Z face (the one the plane reflects into) turned upside down, are the
     known-wrong variants."""
-    from source_phong_addon.core.params import EnvMap
-
-    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
-                       color=(0.4, 0.3, 0.2), envmap=EnvMap(tint=(0.8, 0.6, 1.0), scale=0.5),
-                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw")
-                                 for r in ("base", "envmap")})
-    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "envmap": _cube_texture()}
+    m, tex = _unlit_case(envmap=True)
     r = _render_plane(m, tex, tmp_path)
-    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(" env")
+    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(" si env")
     assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
     assert _error(r, _model(dataclasses.replace(m, envmap=None), tex, r).rgb) > 10.0
     faces = tex["envmap"].cube_faces.copy()
