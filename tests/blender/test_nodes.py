@@ -597,6 +597,7 @@ EEVEE_TIMEOUT = 600
 # because the EEVEE case list below names two of them; the Cycles test is at the end of the file.
 
 DETAIL_WRONG = {0: 1, 1: 0, 2: 1, 5: 1, 6: 5}  # each mode's known-wrong variant: another mode
+UNLIT_DETAIL_WRONG = {**DETAIL_WRONG, 7: 0, 8: 2, 9: 8}  # 7..9: the generic shader only
 
 
 def _detail_texture(n=8):
@@ -904,19 +905,23 @@ def test_detail_blends_as_the_model(empty_scene, tmp_path, mode, factor):
 
 
 @pytest.mark.render
-@pytest.mark.parametrize("mode", sorted(DETAIL_WRONG))
+@pytest.mark.parametrize("mode", sorted(UNLIT_DETAIL_WRONG))
 def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
     """UnlitGeneric's $detail (vertexlit_and_unlit_generic_ps2x.fxc): the detail x $detailtint
-    combined with the base before the albedo (0-2) or with the albedo before the self-illumination
-    lerp (5, 6), here with $selfillum so the order shows; the render matches core.model (which runs
+    combined with the base before the albedo (0-2, 7-9) or with the albedo before the
+    self-illumination lerp (5, 6), here with $selfillum so the order shows and the combined base
+    alpha (8, 9) is the self-illumination mask; the render matches core.model (which runs
     core/unlit.py), and the model with another blend mode is the known-wrong variant."""
     m, tex = _unlit_case(mode)
     detail = m.detail
     r = _render_plane(m, tex, tmp_path)
     assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(f" d{mode}")
     assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
-    wrong = dataclasses.replace(m, detail=dataclasses.replace(detail, blend_mode=DETAIL_WRONG[mode]))
+    wrong = dataclasses.replace(m, detail=dataclasses.replace(detail, blend_mode=UNLIT_DETAIL_WRONG[mode]))
     assert _error(r, _model(wrong, tex, r).rgb) > 3.0
+    if mode == 9:  # the alpha only (the self-illumination mask here); $detailtint does not show
+        assert _error(r, _model(dataclasses.replace(m, detail=None), tex, r).rgb) > 3.0
+        return
     untinted = dataclasses.replace(m, detail=dataclasses.replace(detail, tint=(1.0, 1.0, 1.0)))
     assert _error(r, _model(untinted, tex, r).rgb) > 1.0  # $detailtint applies
 

@@ -4,9 +4,11 @@ common_ps_fxc.h (skin_ps20b.fxc DETAIL_BLEND_MODE 0..6; spec §2.9 names both co
 the detail's colour space: raw for mode 0, sRGB otherwise).
 
 Built: modes 0 (mod2x), 1 (additive), 2 (translucent detail: lerp by f x detail.a) before the
-lighting, 5 (additive) and 6 (additive threshold fade) after it. Modes 3 and 4 (which change the
-base alpha, so the Phong mask and the output alpha would follow it) and UnlitGeneric's 7..9 are
-not built: a material with them renders without its detail (``mode`` returns NONE).
+lighting, 5 (additive) and 6 (additive threshold fade) after it; for UnlitGeneric also 7 (mod2x of
+detail.r or detail.a, chosen by base alpha), 8 (multiply, alpha too) and 9 (alpha only). Modes 3
+and 4 (which replace the base alpha, so the lit group's Phong and envmap masks, fed by the
+material, would have to follow it) are not built, and occur in none of the corpus materials: a
+material with them renders without its detail (``mode`` returns NONE).
 """
 
 from __future__ import annotations
@@ -22,15 +24,16 @@ NONE = -1  # no detail nodes
 PRE_LIGHTING = (0, 1, 2)  # TextureCombine, on the base before the lighting
 POST_LIGHTING = (5, 6)  # TextureCombinePostLighting, on the lit diffuse
 BUILT = PRE_LIGHTING + POST_LIGHTING
+UNLIT_BUILT = BUILT + (7, 8, 9)  # vertexlit_and_unlit_generic_ps2x.fxc DETAIL_BLEND_MODE 0..9
 INPUTS = (("Detail", "NodeSocketColor", (1.0, 1.0, 1.0, 1.0)), ("Detail Alpha", "NodeSocketFloat", 1.0),
           ("Detail Blend Factor", "NodeSocketFloat", 1.0))  # $detailblendfactor
 
 
-def mode(m: SourceMaterial, has_texture: bool) -> int:
+def mode(m: SourceMaterial, has_texture: bool, built: tuple[int, ...] = BUILT) -> int:
     """The DETAIL_BLEND_MODE combo the group is built with; NONE without a detail texture (no
-    DETAILTEXTURE combo) or for a mode not built here."""
+    DETAILTEXTURE combo) or for a mode not in ``built``."""
     d = getattr(m, "detail", None)
-    if d is None or not has_texture or int(d.blend_mode) not in BUILT:
+    if d is None or not has_texture or int(d.blend_mode) not in built:
         return NONE
     return int(d.blend_mode)
 
@@ -76,6 +79,19 @@ def combine(g: Graph, mode_: int, base: Value, d_rgb: Value, d_a: Value, f: Valu
     if mode_ == 2:  # translucent detail: lerp(rgb, detail, f detail.a)
         return g.vlerp(base, d_rgb, g.mul(f, d_a))
     return base
+
+
+def combine_rgba(g: Graph, mode_: int, base: Value, base_a: Value, d_rgb: Value, d_a: Value,
+                 f: Value) -> tuple[Value, Value]:
+    """TextureCombine of the base rgb and alpha as UnlitGeneric's shader has it (modes 0..2 and
+    7..9; core.detail.detail_combine)."""
+    if mode_ == 7:  # mod2x of lerp(detail.r, detail.a, base.a)
+        pattern = g.lerp(g.separate(d_rgb)[0], d_a, base_a)
+        return g.vscale(base, g.lerp(1.0, g.mul(pattern, 2.0), f)), base_a
+    if mode_ in (8, 9):  # 8: lerp(rgba, rgba x detail, f); 9: the alpha only
+        a = g.lerp(base_a, g.mul(base_a, d_a), f)
+        return (g.vlerp(base, g.vmul(base, d_rgb), f) if mode_ == 8 else base), a
+    return combine(g, mode_, base, d_rgb, d_a, f), base_a
 
 
 def post_lighting(g: Graph, mode_: int, lit: Value, d_rgb: Value, d_a: Value, f: Value) -> Value:

@@ -7,7 +7,7 @@ self-illumination mask, alpha base.a · $alpha, written with the same opacity ru
 shader (material.apply_opacity); as core/unlit.py. No ambient cube, lights or specular.
 $detail (x $detailtint) is TextureCombine on the base before the albedo and
 TextureCombinePostLighting on the albedo before the self-illumination lerp
-(vertexlit_and_unlit_generic_ps2x.fxc), modes 0, 1, 2, 5, 6 (nodes/detail.py). $envmap adds
+(vertexlit_and_unlit_generic_ps2x.fxc), modes 0-2 and 5-9 (nodes/detail.py). $envmap adds
 ENV_MAP_SCALE x cube(R) x $envmaptint, R = 2 N (N·E) - E (N·N) about the interpolated vertex
 normal (CalcReflectionVectorUnnormalized; the cube is sampled in the material, which owns the
 atlas image); $envmapcontrast / $envmapsaturation are not resolved fields (core/unlit.py reads
@@ -82,7 +82,7 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
     d = (inp.outputs["Detail"], inp.outputs["Detail Alpha"], inp.outputs["Detail Blend Factor"]) if detail >= 0 \
         else None
     if d is not None:
-        base = detail_nodes.combine(g, detail, base, *d)
+        base, base_a = detail_nodes.combine_rgba(g, detail, base, base_a, *d)  # base.a changes in 8, 9
     if blend_tint:
         albedo = g.vlerp(base, g.vlerp(g.vmul(base, M), M, inp.outputs["Blend Tint Over Base"]), base_a)
     else:
@@ -117,7 +117,7 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     from .material import HALF_MAX, _image_lookup, _material_name, add_gbuffer_aovs, apply_opacity, new_material
     mask_tex = textures.get("selfillummask") if material.has("selfillummask") else None
     alpha, blend_tint, selfillum = _features(material, mask_tex is not None)
-    detail = detail_nodes.mode(material, material.has("detail") and "detail" in textures)
+    detail = detail_nodes.mode(material, material.has("detail") and "detail" in textures, detail_nodes.UNLIT_BUILT)
     mat, g = new_material(name or _material_name(material))
     if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
         mat.cycles.emission_sampling = "NONE"
