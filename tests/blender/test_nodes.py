@@ -613,6 +613,64 @@ def test_back_faces_are_culled_unless_nocull(empty_scene, render_cycles, nocull)
 # --- the same rules in EEVEE (one subprocess renders every case: EEVEE is slow, and may hang) ----
 
 EEVEE_TIMEOUT = 600
+
+# $detail cases (core/detail.py, SDK 2013 common_ps_fxc.h TextureCombine / ...PostLighting), here
+# because the EEVEE case list below names two of them; the Cycles test is at the end of the file.
+
+DETAIL_WRONG = {0: 1, 1: 0, 2: 1, 5: 1, 6: 5}  # each mode's known-wrong variant: another mode
+UNLIT_DETAIL_WRONG = {**DETAIL_WRONG, 7: 0, 8: 2, 9: 8}  # 7..9: the generic shader only
+
+
+def _detail_texture(n=8):
+    """A smooth, wrapping detail texture (values around the mod2x neutral 0.5) with varying alpha."""
+    u = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    px = np.ones((n, n, 4), np.float32)
+    px[..., 0] = 0.5 + 0.3 * np.sin(u)[None]
+    px[..., 1] = 0.5 + 0.25 * np.cos(u)[:, None]
+    px[..., 2] = 0.45
+    px[..., 3] = (0.6 + 0.4 * np.sin(u))[:, None]
+    return px
+
+
+def _detail_case(mode, factor=0.7, **kw):
+    from source_phong_addon.core.params import Detail
+
+    m = _lit_material(roles=("base", "detail"), detail=Detail(scale=1.5, blend_mode=mode, blend_factor=factor), **kw)
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=1.0), "sRGB"), "detail": _tex("detail", _detail_texture())}
+    return m, tex
+
+
+def _cube_texture(n=4):
+    """A raw (HDR) envmap cube: each face its own colour ramp across u and v, so the face choice
+    and the face coordinates both show."""
+    u = (np.arange(n) + 0.5) / n
+    faces = np.ones((6, n, n, 4), np.float32)
+    for f in range(6):
+        faces[f, ..., 0] = 0.2 + 0.15 * f + 0.6 * u[None]
+        faces[f, ..., 1] = 0.1 + 1.2 * u[:, None]
+        faces[f, ..., 2] = 0.5 + 0.1 * f
+    return Texture("t/envmap", "envmap", "raw", faces[:1].copy(), source_file="t/envmap", cube_faces=faces[None])
+
+
+
+def _unlit_case(mode=-1, envmap=False):
+    """An UnlitGeneric material with $selfillum (so the detail order shows), $detail (``mode`` >=
+    0, x $detailtint) and/or $envmap, with its textures."""
+    from source_phong_addon.core.params import Detail, EnvMap
+
+    roles = ("base",) + (("detail",) if mode >= 0 else ()) + (("envmap",) if envmap else ())
+    m = SourceMaterial(path="u.vmt", shader="unlitgeneric", profile="sdk2013-mp", phong=False,
+                       color=(0.4, 0.3, 0.2), selfillum=SelfIllum((2.0, 1.0, 0.5)),
+                       detail=Detail(scale=1.5, blend_mode=mode, blend_factor=0.7, tint=(1.2, 0.8, 0.6))
+                       if mode >= 0 else None, envmap=EnvMap(tint=(0.8, 0.6, 1.0), scale=0.5) if envmap else None,
+                       textures={r: TextureSlot(r, f"t/{r}", "sRGB" if r == "base" else "raw") for r in roles})
+    tex = {"base": _tex("base", _smooth_base(alpha_lo=0.0), "sRGB")}
+    if mode >= 0:
+        tex["detail"] = _tex("detail", _detail_texture())
+    if envmap:
+        tex["envmap"] = _cube_texture()
+    return m, tex
+
 # EEVEE writes its beauty as float16: one half-float step (2^-11 relative) of a value <= 1 is at
 # most 255 * (1.055 / 2.4) * 2^-11 = 0.055 sRGB levels; two steps leave room for llvmpipe's
 # float32 exp2/log2 in pow (blender_headless.md measured 0.046 against float64).
@@ -634,6 +692,9 @@ def _eevee_cases() -> dict:
     cases["flat_normal"] = (_lit_material(exponent=Exponent("constant", 4.0), boost=4.0, fresnel_ranges=(1.0,) * 3),
                             {"base": _tex("base", np.full((2, 2, 4), 0.1), "sRGB")})
     cases["srgb_checker"] = (_albedo_only(), {"base": _tex("base", _checker(), "sRGB")})
+    for mode in (0, 6):  # $detail: raw mod2x before the lighting, sRGB threshold fade after it
+        cases[f"detail_{mode}"] = _detail_case(mode)
+    cases["unlit_detail_envmap"] = _unlit_case(5, envmap=True)
     for mode in ("translucent", "alphatest", "additive_translucent"):
         m, tex = _opacity_case()
         cases[mode] = (_with(m, **OPACITY_CASES[mode][0]), tex)
@@ -842,3 +903,62 @@ def test_eevee_culls_back_faces_unless_nocull(eevee_renders, nocull):
     alpha = eevee_renders[f"backface_{nocull}"]
     assert alpha.max() == (1.0 if nocull else 0.0)
     assert (alpha == 1.0).sum() > (RES * RES // 8 if nocull else -1)
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("mode, factor", [(mode, 0.7) for mode in sorted(DETAIL_WRONG)] + [(6, 0.3)])
+def test_detail_blends_as_the_model(empty_scene, tmp_path, mode, factor):
+    """$detail at base UV x $detailscale (v down), raw for mode 0 and sRGB otherwise (spec §2.14),
+    combined before the lighting (0-2) or after it (5, 6; factor 0.3 takes mode 6's f < 0.5
+    branch): the render matches core.model; the model with another blend mode is the known-wrong
+    variant. Without $detail, or without its texture, no detail combo."""
+    from source_phong_addon.blender.nodes import specialise
+
+    m, tex = _detail_case(mode, factor)
+    r = _render_plane(m, tex, tmp_path)
+    assert f"d{mode}" in r.node_group.split()
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    wrong = dataclasses.replace(m, detail=dataclasses.replace(m.detail, blend_mode=DETAIL_WRONG[mode]))
+    assert _error(r, _model(wrong, tex, r).rgb) > 3.0
+    plain = dataclasses.replace(m, detail=None)
+    assert specialise(plain, KINDS).detail == -1
+    assert specialise(m, KINDS, roles=frozenset({"base"})).detail == -1  # no texture: no combo
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("mode", sorted(UNLIT_DETAIL_WRONG))
+def test_unlitgeneric_detail_blends_as_the_model(empty_scene, tmp_path, mode):
+    """UnlitGeneric's $detail (vertexlit_and_unlit_generic_ps2x.fxc): the detail x $detailtint
+    combined with the base before the albedo (0-2, 7-9) or with the albedo before the
+    self-illumination lerp (5, 6), here with $selfillum so the order shows and the combined base
+    alpha (8, 9) is the self-illumination mask; the render matches core.model (which runs
+    core/unlit.py), and the model with another blend mode is the known-wrong variant."""
+    m, tex = _unlit_case(mode)
+    detail = m.detail
+    r = _render_plane(m, tex, tmp_path)
+    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(f" d{mode}")
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    wrong = dataclasses.replace(m, detail=dataclasses.replace(detail, blend_mode=UNLIT_DETAIL_WRONG[mode]))
+    assert _error(r, _model(wrong, tex, r).rgb) > 3.0
+    if mode == 9:  # the alpha only (the self-illumination mask here); $detailtint does not show
+        assert _error(r, _model(dataclasses.replace(m, detail=None), tex, r).rgb) > 3.0
+        return
+    untinted = dataclasses.replace(m, detail=dataclasses.replace(detail, tint=(1.0, 1.0, 1.0)))
+    assert _error(r, _model(untinted, tex, r).rgb) > 1.0  # $detailtint applies
+
+
+@pytest.mark.render
+def test_unlitgeneric_envmap_as_the_model(empty_scene, tmp_path):
+    """UnlitGeneric's envmap (vertexlit_and_unlit_generic_ps2x.fxc): Dc + ENV_MAP_SCALE x cube(R) x
+    $envmaptint, R reflected about the interpolated vertex normal; the render matches core.model;
+    no envmap, and the +Z face (the one the plane reflects into) turned upside down, are the
+    known-wrong variants."""
+    m, tex = _unlit_case(envmap=True)
+    r = _render_plane(m, tex, tmp_path)
+    assert r.node_group.startswith("Source Unlit") and r.node_group.endswith(" si env")
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND
+    assert _error(r, _model(dataclasses.replace(m, envmap=None), tex, r).rgb) > 10.0
+    faces = tex["envmap"].cube_faces.copy()
+    faces[0, 4] = faces[0, 4, ::-1]
+    flipped = dict(tex, envmap=dataclasses.replace(tex["envmap"], cube_faces=faces))
+    assert _error(r, _model(m, flipped, r).rgb) > 1.0

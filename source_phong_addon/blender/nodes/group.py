@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from . import detail as detail_nodes
 from .graph import Graph, Value, is_const
 from .sampling import bilinear, cube
 from .specialise import Specialisation
@@ -64,6 +65,8 @@ def interface(spec: Specialisation) -> list[tuple[str, str, Any]]:
             # bias = min / max (0 if max = 0), scale = 1 - bias, brightness = max
             s.append(("Selfillum Fresnel", _VECTOR, (0.0, 1.0, 1.0)))  # (bias, scale, exponent)
             s.append(("Selfillum Brightness", _FLOAT, 1.0))
+    if spec.detail >= 0:
+        s += list(detail_nodes.INPUTS)  # the detail texel (decoded by mode) and $detailblendfactor
     for face in AMBIENT_FACES:
         s.append((f"Ambient {face}", _COLOR, (0.0, 0.0, 0.0, 1.0)))
     for i, kind in enumerate(spec.lights):
@@ -178,27 +181,15 @@ class _ShaderBody:
         P = geo.outputs["Position"]
         V = geo.outputs["Incoming"]  # spec §2.1: V = normalize(E - P); Incoming is unit, towards the eye
         N = self.input("Normal")
-        base: Value = self.input("Base Color") if spec.base else (1.0, 1.0, 1.0)
-        base_a: Value = self.input("Base Alpha") if spec.base else 1.0
+        base, base_a = self.base_colour()
         mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
         e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
         e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
         if spec.luminance_mask:
             mask = g.lerp(mask, luminance(g, base), self.input("Luminance Phong Mask"))
 
-        # spec §2.3 Fresnel ranges
         NdV = g.dot(N, V)
-        f = g.sub(1.0, NdV, clamp=True)
-        f2 = g.mul(f, f)
-        if spec.fresnel == "ranges":
-            x, y, z = g.separate(self.input("Fresnel Ranges"))
-            gg = g.sub(f2, 0.5)
-            lower = g.mul(g.sub(y, x), 2.0)
-            upper = g.mul(g.sub(z, y), 2.0)
-            slope = g.lerp(lower, upper, g.math("GREATER_THAN", gg, 0.0))
-            F = g.add(y, g.mul(gg, slope))
-        else:
-            F = self.input("Fresnel")
+        f2, F = self.fresnel(NdV)
         R = g.vmath("SUBTRACT", g.vscale(N, g.mul(NdV, 2.0)), V)
 
         # spec §2.5 exponent
@@ -277,6 +268,7 @@ class _ShaderBody:
         Dc = g.vmul(albedo, D)
         if spec.selfillum:
             Dc = self.selfillum(Dc, albedo, base_a, V)
+        Dc = self.detail(Dc, detail_nodes.post_lighting)  # modes 5, 6: after self-illumination
 
         # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
         if spec.rim:
@@ -297,6 +289,34 @@ class _ShaderBody:
             alpha = 1.0
         g.feed(self.out.inputs["Color"], color)
         g.feed(self.out.inputs["Alpha"], alpha)
+
+    def fresnel(self, NdV: Value) -> tuple[Value, Value]:
+        """spec §2.3 Fresnel ranges: ((1 - N·V)² saturated, F)."""
+        g = self.g
+        f = g.sub(1.0, NdV, clamp=True)
+        f2 = g.mul(f, f)
+        if self.spec.fresnel != "ranges":
+            return f2, self.input("Fresnel")
+        x, y, z = g.separate(self.input("Fresnel Ranges"))
+        gg = g.sub(f2, 0.5)
+        lower = g.mul(g.sub(y, x), 2.0)
+        upper = g.mul(g.sub(z, y), 2.0)
+        slope = g.lerp(lower, upper, g.math("GREATER_THAN", gg, 0.0))
+        return f2, g.add(y, g.mul(gg, slope))
+
+    def base_colour(self) -> tuple[Value, Value]:
+        """spec §7 step 1: the linear base (white without a texture), then TextureCombine modes
+        0..2 (core.model.base_colour; common_ps_fxc.h); the alpha is unchanged by those modes."""
+        base: Value = self.input("Base Color") if self.spec.base else (1.0, 1.0, 1.0)
+        base_a: Value = self.input("Base Alpha") if self.spec.base else 1.0
+        return self.detail(base, detail_nodes.combine), base_a
+
+    def detail(self, rgb: Value, op: Any) -> Value:
+        """``op`` (detail.combine or detail.post_lighting) of ``rgb`` with the detail inputs."""
+        if self.spec.detail < 0:
+            return rgb
+        return op(self.g, self.spec.detail, rgb, self.input("Detail"), self.input("Detail Alpha"),
+                  self.input("Detail Blend Factor"))
 
     def selfillum(self, Dc: Value, albedo: Value, base_a: Value, V: Value) -> Value:
         """spec §2.9: Dc lerped toward $selfillumtint x albedo, then max(0, Dc)."""
