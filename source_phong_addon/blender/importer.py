@@ -95,13 +95,7 @@ def import_vmt(
     ``reset``.
     """
     context = context or bpy.context
-    prefs = addon_preferences(context)
-    if roots is None:
-        roots = prefs.search_paths() if prefs else []
-    profile = profile or (prefs.profile if prefs else "sdk2013-mp")
-    mode = (mode or (prefs.mode if prefs else "SOURCE")).upper()
-    if mode not in ("SOURCE", "BLENDER"):
-        raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
+    roots, profile, mode = _settings(context, roots, profile, mode)
     scene = context.scene
     if key is None:
         check_vmt_file(path)  # a readme, a VTF or binary data is refused, never imported best-effort
@@ -115,10 +109,7 @@ def import_vmt(
     ambient, world_notes = world_ambient_notes(scene) if scene is not None else (None, [])
     light_notes += world_notes
     engine = engine_path(path)
-    name = engine[:-4].removeprefix("materials/") if engine_name and engine else Path(path).stem
-    if len(name) > 63:  # Blender's name limit: the stem then
-        name = Path(path).stem
-
+    name = _new_name(path, engine, engine_name)
     target = into or _imported_as(key) or _same_name(name, key)
     edits = _user_edits(target) if target is not None and not reset else None
     backup = target.copy() if target is not None else None  # what a failed rebuild restores
@@ -142,16 +133,41 @@ def import_vmt(
     if backup is not None:
         bpy.data.materials.remove(backup)
     if assign:
-        for obj in context.selected_objects:
-            if obj.type == "MESH":
-                if obj.material_slots:
-                    obj.material_slots[obj.active_material_index].material = mat
-                else:
-                    obj.data.materials.append(mat)
+        _assign_to_selected(context, mat)
     if mat.users == 0:  # imported unassigned: a material with no users is dropped on save
         mat.use_fake_user = True
     missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
     return ImportResult(mat, material, warnings, updated=target is not None, missing=missing)
+
+
+def _settings(context: Any, roots: Sequence[str | Path] | None, profile: str | None,
+              mode: str | None) -> tuple[Sequence[str | Path], str, str]:
+    """Search roots, profile and mode: the caller's, else the add-on preferences'."""
+    prefs = addon_preferences(context)
+    if roots is None:
+        roots = prefs.search_paths() if prefs else []
+    profile = profile or (prefs.profile if prefs else "sdk2013-mp")
+    mode = (mode or (prefs.mode if prefs else "SOURCE")).upper()
+    if mode not in ("SOURCE", "BLENDER"):
+        raise ValueError(f"mode {mode!r}: expected SOURCE or BLENDER")
+    return roots, profile, mode
+
+
+def _new_name(path: str | Path, engine: str | None, engine_name: bool) -> str:
+    """The engine path (``models/x/y``, as SourceIO and Blender Source Tools name materials) when
+    asked and it fits Blender's 63-character names, else the file's stem."""
+    name = engine[:-4].removeprefix("materials/") if engine_name and engine else Path(path).stem
+    return name if len(name) <= 63 else Path(path).stem
+
+
+def _assign_to_selected(context: Any, mat: Any) -> None:
+    """``mat`` into the active slot of each selected mesh (a new slot where it has none)."""
+    for obj in context.selected_objects:
+        if obj.type == "MESH":
+            if obj.material_slots:
+                obj.material_slots[obj.active_material_index].material = mat
+            else:
+                obj.data.materials.append(mat)
 
 
 def _finish(mat: Any, path: str | Path, material: SourceMaterial, textures: Mapping[str, Any], warnings: Sequence[str],
