@@ -16,11 +16,7 @@ MAX_LINES = 80
 MAX_MODULE_LINES = {"core/model.py": 699, "core/resolve.py": 699}  # "under 700 lines each"
 
 # (module relative to the package, qualified name) -> its length when it was allowed
-ALLOWED: dict[tuple[str, str], int] = {
-    ("blender/nodes/blender_lit.py", "build_blender_lit"): 97,
-    ("blender/nodes/group.py", "_ShaderBody.build"): 114,
-    ("blender/nodes/material.py", "build_material"): 116,
-}
+ALLOWED: dict[tuple[str, str], int] = {}
 ALLOWED_LAYERS = ("blender", "harness")  # the only folders an entry may name
 
 

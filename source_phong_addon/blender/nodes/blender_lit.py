@@ -104,7 +104,7 @@ def build_blender_lit(
     adds the render harness's AOVs.
     """
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, apply_opacity
+    from .material import add_gbuffer_aovs, apply_opacity
     from .unlit import build_unlit_material, is_unlit
 
     if is_unlit(material):  # no lighting to take part in: the same unlit material in both modes
@@ -126,19 +126,9 @@ def build_blender_lit(
     mat["source_phong_table"] = table.name
     mat["source_phong_path"] = material.path
 
-    # Textures, as in Source-exact mode (same lookups, same sRGB decode, same normal).
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
     tex = {r: t for r, t in textures.items() if t is not None and (material.has(r) or r in ("base", "bump"))}
-    need_exp = not c.fast and "exponent" in tex and (
-        c.exp_source in ("texture", "factor") or c.tint is None)
-    need_bump = "bump" in tex and not (c.fast or c.bamask)
-    sampled = {r: _image_lookup(g, tex[r], uv) for r, want in
-               (("base", "base" in tex), ("bump", need_bump), ("exponent", need_exp)) if want}
-    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
-    bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
-    e_rgb, _ = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
-    normal = _shading_normal(g, material, bump_rgb)
-
+    base_rgb, base_a, bump_a, e_rgb, normal = _surface(g, material, c, tex, uv)
     # spec §2.1 / §7 step 4: V = Geometry ▸ Incoming (unit, towards the eye); N·V may be < 0.
     geo = g.node("ShaderNodeNewGeometry")
     ndv = g.dot(normal, geo.outputs["Incoming"])
@@ -148,21 +138,9 @@ def build_blender_lit(
     si_mask: Value = 0.0
     if material.selfillum is not None and "selfillum" in parts and not material.selfillum.fresnel:
         si_mask = _selfillum_mask(g, material, tex, uv, base_a)
-        emit = g.node("ShaderNodeEmission")
-        g.feed(emit.inputs["Color"], g.vmul(g.vmul(tuple(material.selfillum.tint), albedo), si_mask))
-        emit.inputs["Strength"].default_value = 1.0
-        shaders.append(emit.outputs[0])
+        shaders.append(_selfillum_emission(g, material, albedo, si_mask))
     if "diffuse" in parts:
-        diffuse = g.node("ShaderNodeBsdfDiffuse")
-        if is_const(si_mask) and si_mask == 0.0:
-            lit_share: Value = 1.0
-        elif g.is_scalar(si_mask):
-            lit_share = g.sub(1.0, si_mask)
-        else:
-            lit_share = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), si_mask)
-        g.feed(diffuse.inputs["Color"], g.vmul(albedo, lit_share))
-        g.links.new(normal, diffuse.inputs["Normal"])
-        shaders.append(diffuse.outputs[0])
+        shaders.append(_diffuse_bsdf(g, albedo, si_mask, normal))
     if "specular" in parts and c.skin:
         weight = _specular_weight(g, c, ndv, base_rgb, base_a, bump_a, e_rgb)
         k = _exponent(g, c, e_rgb)
@@ -179,6 +157,46 @@ def build_blender_lit(
     if gbuffer:
         add_gbuffer_aovs(g, normal, uv)
     return mat
+
+
+def _surface(g: Graph, material: SourceMaterial, c: Any, tex: Mapping[str, Texture],
+             uv: Any) -> tuple[Value, Value, Value, Value, Any]:
+    """spec §7 steps 1-2, as in Source-exact mode (same lookups, same sRGB decode, same normal):
+    (base rgb, base alpha, bump alpha, exponent texel rgb, shading normal)."""
+    from .material import _image_lookup, _shading_normal
+
+    need_exp = not c.fast and "exponent" in tex and (
+        c.exp_source in ("texture", "factor") or c.tint is None)
+    need_bump = "bump" in tex and not (c.fast or c.bamask)
+    sampled = {r: _image_lookup(g, tex[r], uv) for r, want in
+               (("base", "base" in tex), ("bump", need_bump), ("exponent", need_exp)) if want}
+    base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
+    bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
+    e_rgb, _ = sampled.get("exponent", ((1.0, 1.0, 1.0), 1.0))
+    return base_rgb, base_a, bump_a, e_rgb, _shading_normal(g, material, bump_rgb)
+
+
+def _selfillum_emission(g: Graph, material: SourceMaterial, albedo: Value, si_mask: Value) -> Any:
+    """spec §2.9 self-illumination as an Emission: $selfillumtint · albedo · mask."""
+    assert material.selfillum is not None
+    emit = g.node("ShaderNodeEmission")
+    g.feed(emit.inputs["Color"], g.vmul(g.vmul(tuple(material.selfillum.tint), albedo), si_mask))
+    emit.inputs["Strength"].default_value = 1.0
+    return emit.outputs[0]
+
+
+def _diffuse_bsdf(g: Graph, albedo: Value, si_mask: Value, normal: Any) -> Any:
+    """spec §2.4, §2.9 diffuse as a Diffuse BSDF: albedo where self-illumination does not replace it."""
+    diffuse = g.node("ShaderNodeBsdfDiffuse")
+    if is_const(si_mask) and si_mask == 0.0:
+        lit_share: Value = 1.0
+    elif g.is_scalar(si_mask):
+        lit_share = g.sub(1.0, si_mask)
+    else:
+        lit_share = g.vmath("SUBTRACT", (1.0, 1.0, 1.0), si_mask)
+    g.feed(diffuse.inputs["Color"], g.vmul(albedo, lit_share))
+    g.links.new(normal, diffuse.inputs["Normal"])
+    return diffuse.outputs[0]
 
 
 def glossy_lobe(g: Graph, normal: Any, ndv: Value, weight: Value, k: Value, table: lobe_fit.LobeTable,

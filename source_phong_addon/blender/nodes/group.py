@@ -176,41 +176,63 @@ class _ShaderBody:
         return bilinear(self.g, image, vector, clamp_s=clamp_s, clamp_t=clamp_t, alpha=False)[0]
 
     def build(self) -> None:
+        """spec §7, in the engine's order: inputs and mask, Fresnel and reflection, exponent, tint,
+        local lights, envmap, the specular weight, diffuse and self-illumination, rim, output."""
         g, spec = self.g, self.spec
         geo = self.geometry()
         P = geo.outputs["Position"]
         V = geo.outputs["Incoming"]  # spec §2.1: V = normalize(E - P); Incoming is unit, towards the eye
         N = self.input("Normal")
+        base, base_a, mask, e_rgb, e_a = self.surface()
+        NdV = g.dot(N, V)
+        f2, F = self.fresnel(NdV)
+        R = g.vmath("SUBTRACT", g.vscale(N, g.mul(NdV, 2.0)), V)
+        k = self.exponent(e_rgb)
+        Tn = self.tint(e_rgb, base)
+        D, S, Rm = self.local_lights(N, P, R, F, k)
+        env = self.envmap(F, R)
+        if not spec.phongwarp:  # spec §2.8 mask, Fresnel, boost
+            mask = g.mul(mask, F)
+        S = g.vscale(S, g.mul(mask, self.input("Phong Boost")))
+        Dc = self.diffuse(base, base_a, D, V)
+        if spec.rim:
+            S = self.rim(S, Rm, f2, e_a, N, V)
+        self.output(g.vadd(g.vadd(g.vmul(S, Tn), env), Dc), base_a)
+
+    def surface(self) -> tuple[Value, Value, Value, Value, Value]:
+        """spec §7 steps 1-2, §6: (base, base alpha, Phong mask, exponent texel rgb, its alpha)."""
+        g, spec = self.g, self.spec
         base, base_a = self.base_colour()
         mask: Value = self.input("Phong Mask") if spec.mask == "input" else 1.0
         e_rgb = self.input("Exponent Map") if spec.exponent_map else (1.0, 1.0, 1.0)
         e_a = self.input("Exponent Map Alpha") if spec.exponent_map else 1.0
         if spec.luminance_mask:
             mask = g.lerp(mask, luminance(g, base), self.input("Luminance Phong Mask"))
+        return base, base_a, mask, e_rgb, e_a
 
-        NdV = g.dot(N, V)
-        f2, F = self.fresnel(NdV)
-        R = g.vmath("SUBTRACT", g.vscale(N, g.mul(NdV, 2.0)), V)
-
-        # spec §2.5 exponent
+    def exponent(self, e_rgb: Value) -> Value:
+        """spec §2.5 exponent: the constant, 1 + factor · e.r, or 1 + 149 · e.r."""
+        g, spec = self.g, self.spec
         e_r = g.separate(e_rgb)[0] if spec.exponent_map else 1.0
         if spec.exponent == "constant":
-            k = self.input("Phong Exponent")
-        elif spec.exponent == "factor":
-            k = g.add(1.0, g.mul(self.input("Phong Exponent Factor"), e_r))
-        else:
-            k = g.add(1.0, g.mul(149.0, e_r))
+            return self.input("Phong Exponent")
+        if spec.exponent == "factor":
+            return g.add(1.0, g.mul(self.input("Phong Exponent Factor"), e_r))
+        return g.add(1.0, g.mul(149.0, e_r))
 
-        # spec §2.6 tint
+    def tint(self, e_rgb: Value, base: Value) -> Value:
+        """spec §2.6 tint: none, $phongtint, or lerp(1, base, e.g)."""
+        g, spec = self.g, self.spec
         if spec.tint == "none":
-            Tn: Value = (1.0, 1.0, 1.0)
-        elif spec.tint == "constant":
-            Tn = self.input("Phong Tint")
-        else:
-            e_g = g.separate(e_rgb)[1] if spec.exponent_map else 1.0
-            Tn = g.vlerp((1.0, 1.0, 1.0), base, e_g)
+            return (1.0, 1.0, 1.0)
+        if spec.tint == "constant":
+            return self.input("Phong Tint")
+        e_g = g.separate(e_rgb)[1] if spec.exponent_map else 1.0
+        return g.vlerp((1.0, 1.0, 1.0), base, e_g)
 
-        # spec §2.4, §2.7: local lights
+    def local_lights(self, N: Value, P: Any, R: Value, F: Value, k: Value) -> tuple[Value, Value, Value]:
+        """spec §2.4, §2.7: (ambient cube + diffuse of each light, specular sum, rim sum)."""
+        g, spec = self.g, self.spec
         D = self.ambient_cube(N)
         S: Value = (0.0, 0.0, 0.0)
         Rm: Value = (0.0, 0.0, 0.0)
@@ -218,47 +240,51 @@ class _ShaderBody:
         for i, kind in enumerate(spec.lights):
             Cl, L = self.light(i, kind, P)
             NL_raw = g.dot(N, L)
-            if spec.half_lambert:
-                h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.4 half-Lambert, saturated
-            else:
-                h = g.saturate(NL_raw)  # Lambert: the plain path without $halflambert (spec §0, §6)
-            if spec.lightwarp:
-                warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
-                w = g.vscale(warp, 2.0)
-            else:
-                w = g.mul(h, h) if spec.half_lambert else h
-            D = g.vadd(D, g.vmul(Cl, w))
+            D = g.vadd(D, g.vmul(Cl, self.diffuse_light(NL_raw)))
             LR = g.saturate(g.dot(R, L))
             NL = g.saturate(NL_raw)
-            s = g.math("POWER", LR, k)
-            if spec.phongwarp:
-                # engine v = F, top-down; Blender's v runs bottom-up (core.texture.sample)
-                warp = self.texture("phongwarp", g.combine(s, g.sub(1.0, F), 0.0))
-                s3: Value = g.vscale(warp, s)
-            else:
-                s3 = s
-            if spec.phongwarp:
-                S = g.vadd(S, g.vmul(g.vscale(Cl, NL), s3))
-            else:
-                S = g.vadd(S, g.vscale(Cl, g.mul(s, NL)))
+            S = g.vadd(S, self.specular_light(Cl, LR, NL, F, k))
             if spec.rim:
                 Rm = g.vadd(Rm, g.vscale(Cl, g.mul(g.math("POWER", LR, kr), NL)))
+        return D, S, Rm
 
-        # spec §2.11 envmap (mask before Fresnel)
-        env: Value = (0.0, 0.0, 0.0)
-        if spec.envmap:
-            em = self.input("Envmap Mask")
-            fres = g.lerp(1.0, F, self.input("Envmap Fresnel"))
-            cube_rgb = self.environment(R)
-            scale = g.mul(self.input("Envmap Scale"), g.mul(fres, em))  # ENV_MAP_SCALE (spec §2.12)
-            env = g.vmul(g.vmul(cube_rgb, self.input("Envmap Tint")), scale)
+    def diffuse_light(self, NL_raw: Value) -> Value:
+        """spec §2.4 one light's diffuse weight: (half-)Lambert, through the light warp if any."""
+        g, spec = self.g, self.spec
+        if spec.half_lambert:
+            h = g.madd(NL_raw, 0.5, 0.5, clamp=True)  # spec §2.4 half-Lambert, saturated
+        else:
+            h = g.saturate(NL_raw)  # Lambert: the plain path without $halflambert (spec §0, §6)
+        if spec.lightwarp:
+            warp = self.texture("lightwarp", g.combine(h, 0.5, 0.0))  # tex1D at u = h
+            return g.vscale(warp, 2.0)
+        return g.mul(h, h) if spec.half_lambert else h
 
-        # spec §2.8 mask, Fresnel, boost
-        if not spec.phongwarp:
-            mask = g.mul(mask, F)
-        S = g.vscale(S, g.mul(mask, self.input("Phong Boost")))
+    def specular_light(self, Cl: Value, LR: Value, NL: Value, F: Value, k: Value) -> Value:
+        """spec §2.7 one light's Phong lobe Cl · pow(R·L, k) · N·L, through the phong warp if any."""
+        g = self.g
+        s = g.math("POWER", LR, k)
+        if self.spec.phongwarp:
+            # engine v = F, top-down; Blender's v runs bottom-up (core.texture.sample)
+            warp = self.texture("phongwarp", g.combine(s, g.sub(1.0, F), 0.0))
+            s3 = g.vscale(warp, s)
+            return g.vmul(g.vscale(Cl, NL), s3)
+        return g.vscale(Cl, g.mul(s, NL))
 
-        # spec §2.8-2.9 albedo, self-illumination
+    def envmap(self, F: Value, R: Value) -> Value:
+        """spec §2.11 envmap (mask before Fresnel)."""
+        g = self.g
+        if not self.spec.envmap:
+            return (0.0, 0.0, 0.0)
+        em = self.input("Envmap Mask")
+        fres = g.lerp(1.0, F, self.input("Envmap Fresnel"))
+        cube_rgb = self.environment(R)
+        scale = g.mul(self.input("Envmap Scale"), g.mul(fres, em))  # ENV_MAP_SCALE (spec §2.12)
+        return g.vmul(g.vmul(cube_rgb, self.input("Envmap Tint")), scale)
+
+    def diffuse(self, base: Value, base_a: Value, D: Value, V: Value) -> Value:
+        """spec §2.8-2.9 albedo · lighting, then self-illumination and the post-lighting detail."""
+        g, spec = self.g, self.spec
         M = self.input("Color")
         if spec.blend_tint:
             tinted = g.vlerp(g.vmul(base, M), M, self.input("Blend Tint Over Base"))
@@ -268,20 +294,22 @@ class _ShaderBody:
         Dc = g.vmul(albedo, D)
         if spec.selfillum:
             Dc = self.selfillum(Dc, albedo, base_a, V)
-        Dc = self.detail(Dc, detail_nodes.post_lighting)  # modes 5, 6: after self-illumination
+        return self.detail(Dc, detail_nodes.post_lighting)  # modes 5, 6: after self-illumination
 
-        # spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z
-        if spec.rim:
-            F4 = g.mul(f2, f2)
-            rim_mask = g.lerp(1.0, e_a, self.input("Rim Mask")) if spec.rim_mask else 1.0
-            rmul = g.mul(rim_mask, F4)
-            S = g.vmath("MAXIMUM", S, g.vscale(Rm, rmul))
-            Nz = g.separate(N)[2]
-            gate = g.saturate(g.mul(rmul, Nz))
-            S = g.vadd(S, g.vscale(self.ambient_cube(V), g.mul(self.input("Rim Boost"), gate)))
+    def rim(self, S: Value, Rm: Value, f2: Value, e_a: Value, N: Value, V: Value) -> Value:
+        """spec §2.10 rim: max-fold with specular, plus the ambient cube along V gated by N.z."""
+        g = self.g
+        F4 = g.mul(f2, f2)
+        rim_mask = g.lerp(1.0, e_a, self.input("Rim Mask")) if self.spec.rim_mask else 1.0
+        rmul = g.mul(rim_mask, F4)
+        S = g.vmath("MAXIMUM", S, g.vscale(Rm, rmul))
+        Nz = g.separate(N)[2]
+        gate = g.saturate(g.mul(rmul, Nz))
+        return g.vadd(S, g.vscale(self.ambient_cube(V), g.mul(self.input("Rim Boost"), gate)))
 
-        # spec §2.12 combine
-        color = g.vadd(g.vadd(g.vmul(S, Tn), env), Dc)
+    def output(self, color: Value, base_a: Value) -> None:
+        """spec §2.12 combine: the colour and the alpha the engine writes."""
+        g, spec = self.g, self.spec
         if spec.alpha:
             Ma = self.input("Alpha")
             alpha = Ma if (spec.selfillum or spec.blend_tint or spec.bamask_alpha) else g.mul(base_a, Ma)

@@ -67,14 +67,36 @@ def build_material(
     taps: Cycles would decode after filtering, spec Q5); None (default) or "eevee"
     builds the exact 4-tap lookups, right in every engine and device.
     """
-    import bpy
-
     from .unlit import build_unlit_material, is_unlit
 
     if is_unlit(material):  # its own terms (unlit.py), never the lit Phong group
         return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
     kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
     tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
+    spec, group = _specialised_group(material, tex, kinds, uber)
+    mat, g = new_material(name or _material_name(material))
+    if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
+        mat.cycles.emission_sampling = "NONE"  # the emission is the shaded surface, not a light source
+    node = g.node("ShaderNodeGroup")
+    node.node_tree = group
+    node.name = "Source Phong"
+    mat["source_phong_group"] = group.name
+    mat["source_phong_path"] = material.path
+    uv = g.node("ShaderNodeUVMap").outputs["UV"]
+    normal = _feed_surface(g, node, material, spec, tex, uv, native=engine == "cycles")
+    _bind_lighting(node, ambient, lights)
+    _write_output(g, mat, node, material, spec, engine, tex.get("base"))
+    if gbuffer:
+        add_gbuffer_aovs(g, normal, uv)
+    return mat
+
+
+def _specialised_group(material: SourceMaterial, tex: Mapping[str, Texture], kinds: Sequence[str],
+                       uber: bool) -> tuple[Specialisation, Any]:
+    """The group's own images (light and phong warps with their clamp flags, spec §2.4, §2.7;
+    the envmap atlas, spec §2.11), the specialisation they and the material select, its group."""
+    import bpy
+
     group_images: dict[str, tuple[Any, bool, bool]] = {}
     for role in ("lightwarp", "phongwarp"):
         if role in tex and material.has(role):
@@ -84,26 +106,20 @@ def build_material(
     if material.envmap is not None and env_tex is not None and env_tex.is_cubemap and not env_tex.stand_in:
         group_images["envmap"] = (images_mod.cube_atlas(env_tex), True, True)  # faces clamp (sampling.cube)
     spec = specialise(
-        material, kinds, images={r: im[0].name for r, im in group_images.items()}, uber=uber,
+        material, list(kinds), images={r: im[0].name for r, im in group_images.items()}, uber=uber,
         roles=frozenset(tex), clamps={r: (im[1], im[2]) for r, im in group_images.items()},
     )
-    group = build_group(spec, bpy, group_images)
+    return spec, build_group(spec, bpy, group_images)
 
-    mat, g = new_material(name or _material_name(material))
-    if hasattr(mat, "cycles") and hasattr(mat.cycles, "emission_sampling"):
-        mat.cycles.emission_sampling = "NONE"  # the emission is the shaded surface, not a light source
-    tree = mat.node_tree
-    node = g.node("ShaderNodeGroup")
-    node.node_tree = group
-    node.name = "Source Phong"
-    mat["source_phong_group"] = group.name
-    mat["source_phong_path"] = material.path
 
-    uv = g.node("ShaderNodeUVMap").outputs["UV"]
+def _feed_surface(g: Graph, node: Any, material: SourceMaterial, spec: Specialisation,
+                  tex: Mapping[str, Texture], uv: Any, native: bool) -> Any:
+    """spec §7 steps 1-2: the texture lookups, the shading normal, base, Phong mask, exponent map,
+    self-illumination mask, detail and envmap mask on the group's inputs, and the parameter
+    values; returns the shading normal."""
     needed = {"base": True, "bump": not (material.fastpath or material.basemap_alpha_phong_mask)
               or material.mask_source == "bump_alpha", "exponent": spec.exponent_map,
               "selfillummask": spec.selfillum == "mask"}
-    native = engine == "cycles"
     sampled = {role: _image_lookup(g, tex[role], uv, native) for role in needed
                if role in tex and needed[role]}
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
@@ -125,19 +141,31 @@ def build_material(
     _feed_maps(g, node, material, spec, sampled, tex, uv, native)  # selfillum mask, detail
     set_parameters(node, material, spec)
     if spec.envmap:
-        si_fresnel = material.selfillum is not None and material.selfillum.fresnel
-        inv = 1.0 if material.invert_phong_mask else 0.0
-        nmae = 1.0 if material.envmap.normalmap_alpha_mask else 0.0
-        env_mask = mask
-        if spec.luminance_mask and nmae and not si_fresnel:  # spec §6: the mask the envmap reads too
-            from .group import luminance
+        g.feed(inputs["Envmap Mask"], _envmap_mask(g, material, spec, mask, base_rgb, base_a))
+    return normal
 
-            env_mask = g.lerp(mask, luminance(g, base_rgb), float(material.luminance_phong_mask))
-        em = g.lerp(base_a, inv if si_fresnel else env_mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
-        if material.invert_phong_mask:
-            em = g.sub(1.0, em)
-        g.feed(inputs["Envmap Mask"], em)
 
+def _envmap_mask(g: Graph, material: SourceMaterial, spec: Specialisation, mask: Value, base_rgb: Value,
+                 base_a: Value) -> Value:
+    """spec §2.11 the envmap mask: base alpha, or the normal map's alpha ($normalmapalphaenvmapmask;
+    1 or its inverse in the SELFILLUMFRESNEL variant), optionally inverted ($invertphongmask)."""
+    assert material.envmap is not None
+    si_fresnel = material.selfillum is not None and material.selfillum.fresnel
+    inv = 1.0 if material.invert_phong_mask else 0.0
+    nmae = 1.0 if material.envmap.normalmap_alpha_mask else 0.0
+    env_mask = mask
+    if spec.luminance_mask and nmae and not si_fresnel:  # spec §6: the mask the envmap reads too
+        from .group import luminance
+
+        env_mask = g.lerp(mask, luminance(g, base_rgb), float(material.luminance_phong_mask))
+    em = g.lerp(base_a, inv if si_fresnel else env_mask, nmae)  # spec §2.11 (SELFILLUMFRESNEL variant)
+    if material.invert_phong_mask:
+        em = g.sub(1.0, em)
+    return em
+
+
+def _bind_lighting(node: Any, ambient: AmbientCube | None, lights: Sequence[Any]) -> None:
+    """spec §2.4 the ambient cube's six colours and spec §3 the light slots' drivers."""
     if ambient is not None:
         from ..lights import set_ambient
 
@@ -148,17 +176,18 @@ def build_material(
         for slot, obj in enumerate(lights):
             bind_light(node, slot, obj)
 
+
+def _write_output(g: Graph, mat: Any, node: Any, material: SourceMaterial, spec: Specialisation,
+                  engine: str | None, base: Texture | None) -> None:
+    """spec §2.12 the group's colour as an emission, with the engine's opacity and culling."""
     out = g.node("ShaderNodeOutputMaterial")
     emit = g.node("ShaderNodeEmission")
     # EEVEE's beauty is float16 and saturates at 65504; clamp there so both engines agree
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     emit.inputs["Strength"].default_value = 1.0
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine,
-                           tex.get("base"))
-    tree.links.new(shader, out.inputs["Surface"])
-    if gbuffer:
-        add_gbuffer_aovs(g, normal, uv)
-    return mat
+                           base)
+    g.links.new(shader, out.inputs["Surface"])
 
 
 def _feed_maps(g: Graph, node: Any, m: SourceMaterial, spec: Specialisation, sampled: Mapping[str, Any],
