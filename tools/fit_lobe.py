@@ -44,14 +44,15 @@ def fit(key: str, resolution: int, n_rough: int) -> lobe_fit.LobeTable:
     from source_phong_addon.blender.nodes.blender_lit import build_blender_lit
     from source_phong_addon.harness import report
     from source_phong_addon.harness.compare import interior
+    from source_phong_addon.harness.render import add_frame_aovs
 
     engine, distribution = key.split("-")
     stage = report.Stage("sphere", engine, resolution, n_lights=1)
     stage.set_world((0.0, 0.0, 0.0))
     blender_distribution = {"ggx": "GGX", "multi_ggx": "MULTI_GGX"}[distribution]
-    mat = build_blender_lit(LOBE, {}, engine=engine, distribution=blender_distribution, parts=("specular",),
-                            gbuffer=True)
-    stage.assign(mat)
+    mat = build_blender_lit(LOBE, {}, engine=engine, distribution=blender_distribution, parts=("specular",))
+    add_frame_aovs(mat)
+    stage.assign(mat, LOBE)
     nodes = mat.node_tree.nodes
     nodes["sp_scale"].outputs[0].default_value = 1.0
     nodes["sp_nv_power"].outputs[0].default_value = 0.0
@@ -64,7 +65,7 @@ def fit(key: str, resolution: int, n_rough: int) -> lobe_fit.LobeTable:
         renders.append(shot.beauty[..., :3].mean(axis=-1).astype(np.float64))
     mask = interior(shot.coverage)
     g = shot.gbuffer
-    nrm = np.asarray(g.normal)
+    nrm = report.model_terms(LOBE, {}, shot)["normal"]  # from the mesh's per-vertex frame, never the group's
     view = np.asarray(shot.camera) - np.asarray(g.position)
     view /= np.linalg.norm(view, axis=-1, keepdims=True)
     ndv = np.clip((nrm * view).sum(-1), lobe_fit.MIN_NV, 1.0)[mask]

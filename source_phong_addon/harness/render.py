@@ -117,7 +117,6 @@ def render_material(
     import bpy
 
     from ..blender.nodes import build_material
-    from ..blender.nodes.material import new_material
     from .compare import opacity
 
     if engine not in ENGINES:
@@ -139,11 +138,7 @@ def render_material(
         raise ValueError(f"mode {mode!r}: expected source or blender")
     add_frame_aovs(mat)
     canon.obj.data.materials.append(mat)
-    layer = bpy.context.view_layer
-    for name in FRAME_AOVS:
-        aov = layer.aovs.add()
-        aov.name = name
-        aov.type = "COLOR"
+    register_frame_aovs(bpy.context.view_layer)
     configure(scene, engine, samples, resolution)
     seconds["build"] = time.perf_counter() - t0
 
@@ -156,20 +151,10 @@ def render_material(
         seconds["render"] = time.perf_counter() - t1
         raw = read_exr(Path(tmp) / "raw.exr")
         if opacity(material) != "opaque":
-            # A surface that is not opaque writes no AOVs where it is (partly) transparent: EEVEE
-            # writes none for blended surfaces, Cycles none below its pass alpha threshold. The
-            # G-buffer does not depend on the shading, so it comes from a second render of the
-            # same mesh, camera and pixel centres with an opaque material that writes only AOVs.
-            gbuffer_mat, g = new_material("Source Phong G-buffer")
-            g.links.new(g.node("ShaderNodeEmission").outputs[0], g.node("ShaderNodeOutputMaterial").inputs["Surface"])
-            add_frame_aovs(gbuffer_mat)
-            canon.obj.data.materials[0] = gbuffer_mat
+            canon.obj.data.materials[0] = frame_material()
             bpy.ops.render.render(write_still=True)
-            opaque = read_exr(Path(tmp) / "raw.exr")
+            raw = with_beauty(read_exr(Path(tmp) / "raw.exr"), raw)
             canon.obj.data.materials[0] = mat
-            beauty_names = {*RENDER_LAYOUT["beauty"].channels}
-            raw = {**{k: v for k, v in opaque.items() if k not in beauty_names},
-                   **{k: raw[k] for k in beauty_names if k in raw}}
     channels = {name: raw[name] for spec in RENDER_LAYOUT.values() for name in (*spec.channels, *spec.hi, *spec.lo)
                 if name in raw}
     gbuffer, beauty = gbuffer_from_channels(channels, RENDER_LAYOUT, f"{engine} render")
@@ -181,6 +166,16 @@ def render_material(
               "coverage": gbuffer.coverage[..., None], "vertex_normal": gbuffer.vertex_normal,
               "tangent": gbuffer.tangent, "binormal_sign": gbuffer.binormal_sign[..., None]}
     return RenderResult(out, json_path, layers, description, mat.get("source_phong_group", ""), gbuffer, seconds)
+
+
+def register_frame_aovs(view_layer: Any) -> None:
+    """The view layer's colour AOVs that :func:`add_frame_aovs` writes (FRAME_AOVS)."""
+    present = {aov.name for aov in view_layer.aovs}
+    for name in FRAME_AOVS:
+        if name not in present:
+            aov = view_layer.aovs.add()
+            aov.name = name
+            aov.type = "COLOR"
 
 
 def add_frame_aovs(mat: Any) -> None:
@@ -217,6 +212,34 @@ def add_frame_aovs(mat: Any) -> None:
     write("sp_uv", g.node("ShaderNodeUVMap").outputs["UV"], (1.0, attribute(TANGENT_W_ATTRIBUTE, "Fac")))
     write("sp_vnrm", to_world(attribute(VERTEX_NORMAL_ATTRIBUTE, "Vector"), "NORMAL"))
     write("sp_tan", to_world(attribute(TANGENT_ATTRIBUTE, "Vector"), "VECTOR"))
+
+
+def frame_material(name: str = "Source Phong G-buffer") -> Any:
+    """An opaque material that writes only the AOVs of :func:`add_frame_aovs` (black emission).
+
+    A surface that is not opaque writes no AOVs where it is (partly) transparent: EEVEE writes
+    none for blended surfaces, Cycles none below its pass alpha threshold, and Cycles' OSL backend
+    writes no shader AOVs at all. The G-buffer does not depend on the shading, so such renders
+    take it from a second render of the same mesh, camera and pixel centres with this material
+    (:func:`with_beauty` merges the two)."""
+    import bpy
+
+    from ..blender.nodes.material import new_material
+
+    existing = bpy.data.materials.get(name)
+    if existing is not None and existing.get("source_phong_frame_only"):
+        return existing
+    mat, g = new_material(name)
+    g.links.new(g.node("ShaderNodeEmission").outputs[0], g.node("ShaderNodeOutputMaterial").inputs["Surface"])
+    add_frame_aovs(mat)
+    mat["source_phong_frame_only"] = True
+    return mat
+
+
+def with_beauty(frame: Mapping[str, np.ndarray], shaded: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The channels of a :func:`frame_material` render ``frame`` with the beauty of ``shaded``."""
+    beauty = {*RENDER_LAYOUT["beauty"].channels}
+    return {**{k: v for k, v in frame.items() if k not in beauty}, **{k: shaded[k] for k in beauty if k in shaded}}
 
 
 def read_exr_channels(path: str | Path) -> dict[str, np.ndarray]:

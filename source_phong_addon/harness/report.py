@@ -30,9 +30,10 @@ from ..core.ambient_cube import AmbientCube
 from ..core.lights import Light
 from ..core.model import GBuffer, evaluate
 from ..core.params import Exponent, SourceMaterial
-from ..core.scene import ChannelSpec, gbuffer_from_channels, read_exr
+from ..core.scene import gbuffer_from_channels, read_exr
 from ..core.texture import Texture
-from .compare import BOUND, interior, metrics, to_8bit
+from .compare import BOUND, interior, metrics, opacity, to_8bit
+from .render import RENDER_LAYOUT, add_frame_aovs, frame_material, register_frame_aovs, with_beauty
 from .scenes import set_world
 
 SPECULAR_KS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 100.0, 150.0)  # k in [1, 150] (issue 6 tests)
@@ -43,15 +44,10 @@ SPECULAR_BOUNDS = {"bsdf_median": 0.05, "bsdf_worst": 0.10, "osl_worst": 0.02}  
 # --- rendering --------------------------------------------------------------------------------------
 
 
-# where each G-buffer layer lives in Blender's render (material.add_gbuffer_aovs; docs/formats.md)
-_VL = "ViewLayer"
-LAYOUT: Mapping[str, ChannelSpec] = {
-    "beauty": ChannelSpec.plain(f"{_VL}.Combined", "RGBA"),
-    "position": ChannelSpec.pair(f"{_VL}.sp_pos_hi", f"{_VL}.sp_pos_lo", "RGB"),
-    "normal": ChannelSpec.pair(f"{_VL}.sp_nrm_hi", f"{_VL}.sp_nrm_lo", "RGB"),
-    "uv": ChannelSpec.pair(f"{_VL}.sp_uv_hi", f"{_VL}.sp_uv_lo", "RG"),
-    "coverage": ChannelSpec.plain(f"{_VL}.sp_uv_hi", "B"),
-}
+# The G-buffer is render.py's (RENDER_LAYOUT, docs/formats.md §3): world position, UV, coverage
+# and the interpolated per-vertex frame of the mesh (scenes.write_vertex_frame), never a node
+# group's own shading normal or alpha: the model applies the normal map itself (spec §2.1, §2.2),
+# so a wrong normal in any mode shows in its error.
 
 
 @dataclass
@@ -78,7 +74,6 @@ class Stage:
                  n_lights: int = 1, osl: bool = False):
         import bpy
 
-        from ..blender.nodes import GBUFFER_AOVS
         from ..harness.render import configure
         from ..harness.scenes import build_scene
 
@@ -89,26 +84,28 @@ class Stage:
         self.engine = engine
         self.resolution = resolution
         self.scene_name = scene_name
-        layer = bpy.context.view_layer
-        for name in GBUFFER_AOVS:
-            aov = layer.aovs.add()
-            aov.name = name
-            aov.type = "COLOR"
+        register_frame_aovs(bpy.context.view_layer)
         configure(self.scene, engine, 1, resolution)
         if engine == "cycles":
             self.scene.cycles.max_bounces = 0  # direct light only, like the engine
         self.osl = osl  # OSL is switched on per render (use_osl): AOVs need it off
         self._tmp = tempfile.TemporaryDirectory()
+        self._blended = False
 
     def set_world(self, rgb: Sequence[float]) -> None:
         """Uniform world radiance ``rgb``. From 5.0 a world always has a node tree, whose
         Background colour (default 0.05 grey) overrides ``world.color``: set both."""
         set_world(self.scene, rgb)
 
-    def assign(self, mat: Any) -> None:
+    def assign(self, mat: Any, material: SourceMaterial | None = None) -> None:
+        """Render ``mat`` (which carries render.add_frame_aovs) from now on. ``material``: the
+        Source material it draws; where the engine does not draw it opaque, the G-buffer comes
+        from a second, opaque render (render.frame_material), since a surface that is not
+        opaque writes no AOVs where it is transparent."""
         mesh = self.canon.obj.data
         mesh.materials.clear()
         mesh.materials.append(mat)
+        self._blended = material is not None and opacity(material) != "opaque"
 
     def set_resolution(self, resolution: int) -> None:
         self.scene.render.resolution_x = self.scene.render.resolution_y = resolution
@@ -127,48 +124,57 @@ class Stage:
         self.bpy.ops.render.render(write_still=True)
         return read_exr(path), time.perf_counter() - t0
 
-    def gbuffer_of(self, twin: Any) -> dict[str, np.ndarray]:
-        """Raw G-buffer channels from an SVM render of ``twin`` (a material with the same texture,
-        normal and AOV nodes, without script nodes). Cycles' OSL backend writes no shader AOVs,
-        so OSL renders take their G-buffer from such a twin (see specular_sweep)."""
+    def frame_channels(self, samples: int = 1) -> dict[str, np.ndarray]:
+        """Raw G-buffer channels from an SVM render of render.frame_material (opaque, AOVs only)
+        with ``samples``: for materials that write no AOVs of their own (not opaque, or Cycles'
+        OSL backend, which writes no shader AOVs). The assigned material is restored."""
         sc = self.scene
+        mesh = self.canon.obj.data
+        shaded = mesh.materials[0]
         osl = self.engine == "cycles" and sc.cycles.shading_system
-        self.assign(twin)
-        if self.engine == "cycles":
-            sc.cycles.shading_system = False
-        raw, _ = self._render_raw()
+        mesh.materials[0] = frame_material()
         if osl:
-            sc.cycles.shading_system = True
+            sc.cycles.shading_system = False
+        self._set_samples(samples)
+        try:
+            raw, _ = self._render_raw()
+        finally:
+            if osl:
+                sc.cycles.shading_system = True
+            mesh.materials[0] = shaded
         return raw
 
-    def render(self, samples: int = 1, gbuffer: Mapping[str, np.ndarray] | None = None) -> Shot:
-        """Render the assigned material. Cycles' OSL backend writes no shader AOVs, so with OSL
-        on the G-buffer comes from a second render of the same material without OSL (same
-        geometry and normal nodes; the time reported is the OSL render's)."""
+    def _set_samples(self, samples: int) -> None:
+        if self.engine == "cycles":
+            self.scene.cycles.samples = samples
+        else:
+            self.scene.eevee.taa_render_samples = samples
+
+    def render(self, samples: int = 1, frame: Mapping[str, np.ndarray] | None = None) -> Shot:
+        """Render the assigned material. ``frame``: G-buffer channels to use instead of the
+        render's own (:meth:`frame_channels`, e.g. computed once for a sweep under OSL); a
+        material assigned as not opaque gets them from a second render (the time reported is
+        the shaded render's)."""
         from ..blender.lights import engine_light
 
-        sc = self.scene
-        if self.engine == "cycles":
-            sc.cycles.samples = samples
-        else:
-            sc.eevee.taa_render_samples = samples
+        if frame is None and self._blended:
+            frame = self.frame_channels(samples)
+        self._set_samples(samples)
         raw, seconds = self._render_raw()
-        if gbuffer is not None:
-            raw = {**gbuffer, **{k: v for k, v in raw.items() if ".Combined." in k}}
-        gbuffer, beauty = gbuffer_from_channels(raw, LAYOUT, f"{self.engine} render")
+        if frame is not None:
+            raw = with_beauty(frame, raw)
+        gbuffer, beauty = gbuffer_from_channels(raw, RENDER_LAYOUT, f"{self.engine} render")
         cam = tuple(float(v) for v in self.canon.camera.matrix_world.translation)
         lights = [engine_light(o) for o in self.canon.lights]
         return Shot(np.asarray(beauty), gbuffer, lights, cam, self.canon.ambient, seconds)
 
 
 def model_terms(material: SourceMaterial, textures: Mapping[str, Texture], shot: Shot) -> dict[str, np.ndarray]:
-    """The model on the shot's G-buffer: {"rgb", "alpha", and each term} (linear, (H, W, 3))."""
-    g = shot.gbuffer
-    nrm = np.asarray(g.normal)
-    length = np.linalg.norm(nrm, axis=-1, keepdims=True)
-    gbuffer = replace(g, normal=np.where(length > 0, nrm / np.maximum(length, 1e-30), 0.0))
-    res = evaluate(material, textures, gbuffer, shot.camera, shot.lights, shot.ambient, terms=True)
-    out = {"rgb": np.asarray(res.rgb), "alpha": np.asarray(res.alpha)}
+    """The model on the shot's G-buffer (the mesh's per-vertex frame; the model applies the
+    normal map itself): {"rgb", "alpha", "normal" (the shading normal it used), and each term}
+    (linear, (H, W, 3))."""
+    res = evaluate(material, textures, shot.gbuffer, shot.camera, shot.lights, shot.ambient, terms=True)
+    out = {"rgb": np.asarray(res.rgb), "alpha": np.asarray(res.alpha), "normal": np.asarray(res.normal)}
     out.update({k: np.asarray(v) for k, v in res.terms.items()})
     return out
 
@@ -218,22 +224,23 @@ def specular_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str
     base = constant_k(material, ks[0])
     for config in configs:
         if config in ("sourceio", "plumber"):
-            mat = build_anchor(base, textures, config, gbuffer=True)
+            mat = build_anchor(base, textures, config)
         else:
             mat = build_blender_lit(base, textures, engine=stage.engine, lobe="osl" if config == "osl" else "bsdf",
                                     distribution="MULTI_GGX" if config == "multi_ggx" else "GGX",
-                                    parts=("specular",), gbuffer=True)
-        gbuffer = None
+                                    parts=("specular",))
+        add_frame_aovs(mat)
+        stage.assign(mat, base)
+        frame = None
         if config == "osl":
-            gbuffer = stage.gbuffer_of(build_blender_lit(base, textures, parts=("specular",), gbuffer=True))
+            frame = stage.frame_channels(samples)  # the camera is fixed over the k sweep
             enable_osl(stage.scene)
-        stage.assign(mat)
         for k in ks:
             if config in ("sourceio", "plumber"):
                 set_anchor_exponent(mat, k)
             else:
                 set_exponent(mat, k)
-            shot = stage.render(samples, gbuffer)
+            shot = stage.render(samples, frame)
             m = constant_k(material, k)
             expected = model_terms(m, textures, shot)["specular"]
             mask = interior(shot.coverage)
@@ -270,19 +277,21 @@ ANCHOR_MODES = ("sourceio", "plumber")  # other importers' Principled BSDF setup
 def build_mode(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str) -> Any:
     """The material in ``mode``: "source" (Source-exact group), "blender" (Blender-lit) or an
     anchor, "sourceio" / "plumber" (a Principled BSDF with that importer's roughness formula,
-    $basetexture as Base Color and $bumpmap as the normal)."""
+    $basetexture as Base Color and $bumpmap as the normal), with render.add_frame_aovs."""
     if mode in ANCHOR_MODES:
         from ..blender.nodes.blender_lit import build_anchor
 
-        return build_anchor(material, textures, mode, gbuffer=True, specular_only=False)
-    if mode == "source":
+        mat = build_anchor(material, textures, mode, specular_only=False)
+    elif mode == "source":
         from ..blender.nodes import build_material
 
-        return build_material(material, textures, lights=stage.canon.lights, ambient=stage.canon.ambient,
-                              gbuffer=True)
-    from ..blender.nodes.blender_lit import build_blender_lit
+        mat = build_material(material, textures, lights=stage.canon.lights, ambient=stage.canon.ambient)
+    else:
+        from ..blender.nodes.blender_lit import build_blender_lit
 
-    return build_blender_lit(material, textures, engine=stage.engine, gbuffer=True)
+        mat = build_blender_lit(material, textures, engine=stage.engine)
+    add_frame_aovs(mat)
+    return mat
 
 
 def image_errors(shot: Shot, material: SourceMaterial, textures: Mapping[str, Texture]) -> dict[str, Any]:
@@ -307,8 +316,7 @@ def image_errors(shot: Shot, material: SourceMaterial, textures: Mapping[str, Te
 def time_sweep(stage: Stage, material: SourceMaterial, textures: Mapping[str, Texture], mode: str,
                samples: Sequence[int]) -> list[dict[str, Any]]:
     """One row per sample count (image_errors; each keeps ``_images`` for the figures)."""
-    mat = build_mode(stage, material, textures, mode)
-    stage.assign(mat)
+    stage.assign(build_mode(stage, material, textures, mode), material)
     rows = []
     for n in samples:
         shot = stage.render(n)
@@ -523,12 +531,12 @@ def extreme_suite(engine: str, base: SourceMaterial, folder: Path, *, resolution
         for case, m, tex in here:
             with _Placed(stage, case):
                 for mode in modes:
-                    stage.assign(build_mode(stage, m, tex, mode))
+                    stage.assign(build_mode(stage, m, tex, mode), m)
                     shot = stage.render(1)
                     err = image_errors(shot, m, tex)
                     rendered, _, mask = err.pop("_images")
                     row = {"case": case.label, "scene": case.scene, "engine": stage.engine, "mode": mode, **err,
-                           "normal_length_min": _normal_length_min(shot)}
+                           "normal_length_min": _normal_length_min(shot, m, tex)}
                     row["verdict"] = extreme_verdict(case.label, mode, stage.engine, row)
                     row["_beauty"] = (to_8bit(rendered), mask)
                     rows.append(row)
@@ -537,7 +545,7 @@ def extreme_suite(engine: str, base: SourceMaterial, folder: Path, *, resolution
         for factor in bright:
             stage.set_light_energy(factor)
             for mode in modes:
-                stage.assign(build_mode(stage, base, {}, mode))
+                stage.assign(build_mode(stage, base, {}, mode), base)
                 shot = stage.render(1)
                 row = {"case": f"light x{factor:g}", "scene": "sphere", "engine": stage.engine, "mode": mode,
                        **finite_report(shot),
@@ -548,9 +556,11 @@ def extreme_suite(engine: str, base: SourceMaterial, folder: Path, *, resolution
     return rows
 
 
-def _normal_length_min(shot: Shot) -> float:
-    """Shortest shading normal (the group's AOV) on covered pixels: 0 means no direction."""
-    n = np.linalg.norm(np.asarray(shot.gbuffer.normal), axis=-1)[shot.coverage]
+def _normal_length_min(shot: Shot, material: SourceMaterial, textures: Mapping[str, Texture]) -> float:
+    """Shortest shading normal the model derives from the shot's per-vertex frame and the normal
+    map, on covered pixels: 0 would mean a normal without direction (the groups' own normals are
+    judged by their error against it)."""
+    n = np.linalg.norm(model_terms(material, textures, shot)["normal"], axis=-1)[shot.coverage]
     return float(n.min()) if n.size else float("nan")
 
 

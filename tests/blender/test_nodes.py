@@ -224,7 +224,10 @@ def test_no_deprecated_node_types_anywhere(empty_scene):
 
     m = _material(roles=("base", "bump", "exponent", "lightwarp", "phongwarp"), rim=Rim(True, 2.0, 1.0, 1.0),
                   exponent=Exponent("texture", 150.0), tint=None, alpha=0.5)
-    mat = _build(m, kinds=KINDS, uber=True, gbuffer=True)
+    from source_phong_addon.harness.render import add_frame_aovs
+
+    mat = _build(m, kinds=KINDS, uber=True)
+    add_frame_aovs(mat)  # the harness's AOV nodes too
     trees = [mat.node_tree, *bpy.data.node_groups]
     used = set().union(*(_idnames(t) for t in trees))
     assert not used & DEPRECATED, used & DEPRECATED
@@ -628,12 +631,6 @@ def _expected_alpha(name, m, tex, r):
     return (np.zeros(coverage.shape) if name.startswith("additive") else coverage), coverage
 
 
-def _opaque(m):
-    """``m`` drawn opaque: EEVEE writes no render passes (our G-buffer AOVs) for BLENDED surfaces,
-    so a blended case reads its G-buffer from this render of the same mesh and camera."""
-    return _with(m, translucent=False, alpha_test=False, additive=False)
-
-
 def _render_turned_plane(m, engine: str, path: Path) -> np.ndarray:
     """The canonical plane turned over (only its back faces the camera), rendered; RGBA saved."""
     import math
@@ -666,10 +663,8 @@ def _eevee_worker(out: str) -> None:
                                      Path(out) / f"backface_{nocull}.exr")
         np.save(Path(out) / f"backface_{nocull}.npy", alpha)
     for name, (m, tex) in _eevee_cases().items():
+        # a case that is not opaque gets its G-buffer from render_material's second, opaque render
         render_material(m, tex, scene_name="plane", engine="eevee", resolution=RES, out=Path(out) / f"{name}.exr")
-        if name in ("translucent", "additive_translucent"):
-            render_material(_opaque(m), tex, scene_name="plane", engine="eevee", resolution=RES,
-                            out=Path(out) / f"{name}_frame.exr")
 
 
 @pytest.fixture(scope="module")
@@ -691,9 +686,6 @@ def eevee_renders(tmp_path_factory):
     for name in _eevee_cases():
         scene = read_scene(out / f"{name}.json")
         gb, beauty = read_gbuffer(out / f"{name}.exr", scene.gbuffer)
-        frame = out / f"{name}_frame.exr"
-        if frame.exists():
-            gb, _ = read_gbuffer(frame, scene.gbuffer)
         results[name] = types.SimpleNamespace(gbuffer=gb, scene=scene, layers={"beauty": beauty})
     return results
 
@@ -711,7 +703,7 @@ def test_eevee_follows_the_same_rules(empty_scene, eevee_renders, name):
     want = _model(m, tex, r)
     coverage, factor = _expected_alpha(name, m, tex, r)
     inside = interior(r.gbuffer.coverage)
-    if name == "alphatest":  # EEVEE writes no G-buffer where the test discards: the kept pixels only
+    if name == "alphatest":  # a pixel within 1e-3 of the reference may go either way in half float
         inside &= np.abs(_shader_alpha(m, tex, r) - 0.6) > 1e-3
     assert np.abs(r.layers["beauty"][..., 3] - coverage)[inside].max() <= 2.0**-10  # half float
     assert _error(r, want.rgb, factor, where=inside) <= EEVEE_BOUND

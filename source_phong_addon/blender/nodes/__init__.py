@@ -2,18 +2,17 @@
 
 ``specialise`` picks the static-combo features (specialise.py), ``build_group`` makes (or
 reuses) the group that evaluates the engine's lighting (group.py, spec §7), ``build_material``
-wires textures, normal map, parameters, light drivers and AOVs around it (material.py).
+wires textures, normal map, parameters, and light drivers around it (material.py).
 """
 
 from __future__ import annotations
 
 from .group import AMBIENT_FACES, build_group, interface
-from .material import GBUFFER_AOVS, build_material, exponent_constant, set_parameters
+from .material import build_material, exponent_constant, set_parameters
 from .specialise import MAX_LIGHTS, Specialisation, specialise
 
 __all__ = [
     "AMBIENT_FACES",
-    "GBUFFER_AOVS",
     "MAX_LIGHTS",
     "Specialisation",
     "build_group",

@@ -92,7 +92,6 @@ def build_blender_lit(
     lobe: str = "bsdf",
     distribution: str = "GGX",
     parts: Iterable[str] = PARTS,
-    gbuffer: bool = False,
     name: str | None = None,
     table: lobe_fit.LobeTable | None = None,
 ) -> Any:
@@ -100,15 +99,14 @@ def build_blender_lit(
 
     ``engine`` picks the fitted table (cycles / eevee); ``lobe`` "bsdf" (fitted Glossy BSDF) or
     "osl" (exact, Cycles with OSL only: call :func:`enable_osl` on the scene); ``parts`` the
-    terms to include (the report renders "specular" alone to measure the lobe); ``gbuffer``
-    adds the render harness's AOVs.
+    terms to include (the report renders "specular" alone to measure the lobe).
     """
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs, apply_opacity
+    from .material import _image_lookup, _shading_normal, apply_opacity
     from .unlit import build_unlit_material, is_unlit
 
     if is_unlit(material):  # no lighting to take part in: the same unlit material in both modes
-        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
+        return build_unlit_material(material, textures, name=name, engine=engine)
 
     if lobe not in LOBES:
         raise ValueError(f"lobe {lobe!r}: expected one of {LOBES}")
@@ -176,8 +174,6 @@ def build_blender_lit(
     shader = apply_opacity(g, mat, material, shader, alpha, engine, tex.get("base"))  # blending, culling
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(shader, out.inputs["Surface"])
-    if gbuffer:
-        add_gbuffer_aovs(g, normal, uv)
     return mat
 
 
@@ -231,14 +227,14 @@ def set_exponent(mat: Any, k: float, table: lobe_fit.LobeTable | None = None) ->
 
 
 def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], formula: str, *,
-                 gbuffer: bool = False, specular_only: bool = True, name: str | None = None) -> Any:
+                 specular_only: bool = True, name: str | None = None) -> Any:
     """A Principled BSDF with roughness from ``formula`` (sourceio / plumber), as those
     importers set it up: Specular IOR Level 0.5 (their value at $phongboost 1), no Fresnel
     ranges, tint or mask. ``specular_only``: black base colour, so only the specular lobe shows;
     otherwise $basetexture is the Base Color and $bumpmap the normal, as those importers wire them.
     The exponent lives in a Value node ``sp_k`` (see :func:`set_anchor_exponent`)."""
 
-    from .material import _image_lookup, _shading_normal, add_gbuffer_aovs
+    from .material import _image_lookup, _shading_normal
 
     rough = lobe_fit.ANCHORS[formula]
     c = shader_constants(material, textures)
@@ -256,6 +252,7 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     normal = _shading_normal(g, material, bump_rgb)
     bsdf = g.node("ShaderNodeBsdfPrincipled")
     bsdf.name = "sp_principled"
+    g.links.new(normal, bsdf.inputs["Normal"])  # the bumped normal, as those importers wire $bumpmap
     bsdf.inputs["Roughness"].default_value = rough(k)
     bsdf.inputs["Metallic"].default_value = 0.0
     level = "Specular IOR Level" if "Specular IOR Level" in bsdf.inputs else "Specular"
@@ -267,8 +264,6 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
     mat["source_phong_k"] = float(k)
     out = g.node("ShaderNodeOutputMaterial")
     g.links.new(bsdf.outputs[0], out.inputs["Surface"])
-    if gbuffer:
-        add_gbuffer_aovs(g, normal, uv)
     return mat
 
 

@@ -1,8 +1,9 @@
 """SourceMaterial + textures -> a Blender material around a shared "Source Phong" group.
 
 The material owns what is per material: the images and their UV lookups, the tangent-space
-normal (from the mesh's UV map), the parameter values on the group node, the light drivers
-and (for the render harness) the G-buffer AOVs. The group owns the lighting (group.py).
+normal (from the mesh's UV map), the parameter values on the group node and the light drivers.
+The group owns the lighting (group.py). Nothing here writes AOVs: the render harness adds its
+own (harness/render.py: add_frame_aovs), from the mesh, never from the group's outputs.
 """
 
 from __future__ import annotations
@@ -19,10 +20,6 @@ from .group import build_group
 from .sampling import bilinear
 from .specialise import Specialisation, alpha_blends, alpha_test_reference, specialise
 
-# G-buffer AOVs (blender_headless.md): EEVEE stores passes as half floats, so each vector is
-# written as hi = snap(v, 1/256) and lo = (v - hi) * 256, rebuilt as hi + lo / 256 (~2e-6).
-GBUFFER_AOVS = ("sp_pos_hi", "sp_pos_lo", "sp_nrm_hi", "sp_nrm_lo", "sp_uv_hi", "sp_uv_lo")
-HI_STEP = 1.0 / 256.0
 # a normal-map texel within this of (0.5, 0.5, 0.5) decodes to no direction (core.model.ZERO_LENGTH / 2)
 ZERO_TEXEL = 0.5e-12
 HALF_MAX = 65504.0  # the largest float16: EEVEE's render buffers
@@ -49,7 +46,6 @@ def build_material(
     lights: Sequence[Any] = (),
     light_kinds: Sequence[str] | None = None,
     ambient: AmbientCube | None = None,
-    gbuffer: bool = False,
     uber: bool = False,
     name: str | None = None,
     engine: str | None = None,
@@ -58,20 +54,19 @@ def build_material(
 
     ``lights``: Blender light objects bound by drivers to the light slots (at most 4);
     ``light_kinds`` instead gives slot kinds without binding (e.g. for snapshots).
-    ``ambient``: the 6-colour ambient cube (default black). ``gbuffer`` adds the AOVs the
-    render harness reads. ``uber`` uses the full group (for comparison). ``engine="cycles"``
-    builds for Cycles on the CPU, whose own Linear filtering is the model's float bilinear
-    (texel centres, REPEAT/EXTEND), so the raw (bump/exponent/mask) lookups are one image node
-    each instead of the 4-tap bilinear (sampling.py) that EEVEE needs (sRGB textures keep the 4
-    taps: Cycles would decode after filtering, spec Q5); None (default) or "eevee"
-    builds the exact 4-tap lookups, right in every engine and device.
+    ``ambient``: the 6-colour ambient cube (default black). ``uber`` uses the full group (for
+    comparison). ``engine="cycles"`` builds for Cycles on the CPU, whose own Linear filtering is
+    the model's float bilinear (texel centres, REPEAT/EXTEND), so the raw (bump/exponent/mask)
+    lookups are one image node each instead of the 4-tap bilinear (sampling.py) that EEVEE
+    needs (sRGB textures keep the 4 taps: Cycles would decode after filtering, spec Q5); None
+    (default) or "eevee" builds the exact 4-tap lookups, right in every engine and device.
     """
     import bpy
 
     from .unlit import build_unlit_material, is_unlit
 
     if is_unlit(material):  # its own terms (unlit.py), never the lit Phong group
-        return build_unlit_material(material, textures, gbuffer=gbuffer, name=name, engine=engine)
+        return build_unlit_material(material, textures, name=name, engine=engine)
     kinds = list(light_kinds) if light_kinds is not None else [_kind(o) for o in lights]
     tex = {role: t for role, t in textures.items() if material.has(role) or role in ("base", "bump")}
     group_images: dict[str, tuple[Any, bool, bool]] = {}
@@ -156,8 +151,6 @@ def build_material(
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if spec.alpha else 1.0, engine,
                            tex.get("base"))
     tree.links.new(shader, out.inputs["Surface"])
-    if gbuffer:
-        add_gbuffer_aovs(g, normal, uv)
     return mat
 
 
@@ -310,22 +303,6 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
     g.links.new(comb.outputs[0], texel.inputs[5])
     g.links.new(texel.outputs[1], nmap.inputs["Color"])
     return nmap.outputs["Normal"]
-
-
-def add_gbuffer_aovs(g: Graph, normal: Any, uv: Any) -> None:
-    """World position, the shading normal the group used, UV (hi/lo pairs) and coverage."""
-    pos = g.node("ShaderNodeNewGeometry").outputs["Position"]
-    for prefix, vec in (("sp_pos", pos), ("sp_nrm", normal), ("sp_uv", uv)):
-        hi = g.vmath("SNAP", vec, (HI_STEP, HI_STEP, HI_STEP))
-        lo = g.vmath("SCALE", g.vmath("SUBTRACT", vec, hi), scale=256.0)
-        for suffix, value in (("hi", hi), ("lo", lo)):
-            aov = g.node("ShaderNodeOutputAOV")
-            aov.aov_name = f"{prefix}_{suffix}"
-            if prefix == "sp_uv" and suffix == "hi":
-                # coverage rides in the third channel of the UV (UV's own z is 0)
-                x, y, _ = g.separate(value)
-                value = g.combine(x, y, 1.0)
-            g.links.new(value, aov.inputs["Color"])
 
 
 def _kind(obj: Any) -> str:

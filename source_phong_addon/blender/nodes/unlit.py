@@ -88,12 +88,12 @@ def unlit_group(bpy: Any, alpha: bool, blend_tint: bool = False, selfillum: str 
     return tree
 
 
-def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Texture], *, gbuffer: bool = False,
+def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Texture], *,
                          name: str | None = None, engine: str | None = None) -> Any:
     """A Blender material for an UnlitGeneric ``material`` (emission of base x colour)."""
     import bpy
 
-    from .material import HALF_MAX, _image_lookup, _material_name, add_gbuffer_aovs, apply_opacity, new_material
+    from .material import HALF_MAX, _image_lookup, _material_name, apply_opacity, new_material
     mask_tex = textures.get("selfillummask") if material.has("selfillummask") else None
     alpha, blend_tint, selfillum = _features(material, mask_tex is not None)
     mat, g = new_material(name or _material_name(material))
@@ -122,6 +122,4 @@ def build_unlit_material(material: SourceMaterial, textures: Mapping[str, Textur
     g.feed(emit.inputs["Color"], g.vmath("MINIMUM", node.outputs["Color"], (HALF_MAX,) * 3))
     shader = apply_opacity(g, mat, material, emit.outputs[0], node.outputs["Alpha"] if alpha else 1.0, engine, base)
     g.links.new(shader, g.node("ShaderNodeOutputMaterial").inputs["Surface"])
-    if gbuffer:
-        add_gbuffer_aovs(g, g.node("ShaderNodeNewGeometry").outputs["Normal"], uv)
     return mat
