@@ -249,10 +249,10 @@ def build_anchor(material: SourceMaterial, textures: Mapping[str, Texture], form
             base_rgb, _ = _image_lookup(g, textures["base"], uv)  # decoded per texel when sRGB
         if textures.get("bump") is not None:
             bump_rgb, _ = _image_lookup(g, textures["bump"], uv)
-    normal = _shading_normal(g, material, bump_rgb)
     bsdf = g.node("ShaderNodeBsdfPrincipled")
     bsdf.name = "sp_principled"
-    g.links.new(normal, bsdf.inputs["Normal"])  # the bumped normal, as those importers wire $bumpmap
+    if bump_rgb is not None:  # $bumpmap as the normal, as those importers wire it; else the mesh's
+        g.links.new(_shading_normal(g, material, bump_rgb), bsdf.inputs["Normal"])
     bsdf.inputs["Roughness"].default_value = rough(k)
     bsdf.inputs["Metallic"].default_value = 0.0
     level = "Specular IOR Level" if "Specular IOR Level" in bsdf.inputs else "Specular"
