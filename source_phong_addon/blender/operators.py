@@ -187,6 +187,34 @@ class SOURCEPHONG_OT_shade_from_game(bpy.types.Operator):
         return {"FINISHED"} if counts.get(FOUND) else {"CANCELLED"}
 
 
+class SOURCEPHONG_OT_write_tangent_frame(bpy.types.Operator):
+    """Store the engine's per-vertex tangent frame on the selected meshes and make their Source-exact
+    materials apply the normal map in it (spec §2.1: the binormal per vertex, not per pixel)"""
+
+    bl_idname = "object.source_phong_write_tangent_frame"
+    bl_label = "Write Source Tangent Frame"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        from .mesh_frame import write_engine_frame
+        from .nodes.material import use_engine_frame
+
+        meshes = [o for o in context.selected_objects if o.type == "MESH"]
+        if not meshes:
+            self.report({"ERROR"}, "No mesh objects selected")
+            return {"CANCELLED"}
+        switched = 0
+        for obj in meshes:
+            try:
+                write_engine_frame(obj.data)
+            except SourcePhongError as exc:
+                self.report({"WARNING"}, f"{obj.name}: {exc}")
+                continue
+            switched += sum(use_engine_frame(slot.material) for slot in obj.material_slots if slot.material)
+        self.report({"INFO"}, f"Tangent frame written on {len(meshes)} mesh(es); {switched} material(s) now read it")
+        return {"FINISHED"}
+
+
 class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
     """Drop .vmt files into the 3D viewport to import them."""
 
@@ -208,6 +236,7 @@ def menu_func_import(self, context):
 def menu_func_object(self, context):
     self.layout.separator()
     self.layout.operator(SOURCEPHONG_OT_shade_from_game.bl_idname, icon="MATERIAL")
+    self.layout.operator(SOURCEPHONG_OT_write_tangent_frame.bl_idname)
 
 
 def register_hooks() -> None:
@@ -221,4 +250,4 @@ def unregister_hooks() -> None:
 
 
 CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_import_engine_path, SOURCEPHONG_OT_shade_from_game,
-           SOURCEPHONG_FH_vmt]
+           SOURCEPHONG_OT_write_tangent_frame, SOURCEPHONG_FH_vmt]

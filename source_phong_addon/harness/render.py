@@ -6,7 +6,7 @@ render the model needs, under Blender's own names, written by ``core.scene.write
 ``ViewLayer.Combined.RGBA`` (beauty, linear, premultiplied) and AOVs as hi/lo pairs (EEVEE
 stores AOVs as half floats: v = hi + lo/256): world position, UV, and the interpolated
 per-vertex frame (vertex normal, tangent, the engine's binormal sign; spec §2.1), read from the
-mesh's corner attributes (scenes.write_vertex_frame) — never the node group's own shading
+mesh's corner attributes (blender/mesh_frame.py: write_engine_frame) — never the node group's own shading
 normal, so the model applies the normal map itself and a wrong group normal shows. Coverage
 rides in the third channel of the UV's hi AOV, the binormal sign in that of its lo AOV.
 OUT.json is the scene file of docs/formats.md (``core.scene.write_scene``): camera, lights in
@@ -180,10 +180,10 @@ def register_frame_aovs(view_layer: Any) -> None:
 
 def add_frame_aovs(mat: Any) -> None:
     """AOV outputs in ``mat`` for RENDER_LAYOUT: world position, mesh UV + coverage, and the
-    interpolated per-vertex frame from the corner attributes of scenes.write_vertex_frame,
+    interpolated per-vertex frame from the corner attributes of blender/mesh_frame.py: write_engine_frame,
     taken to world space (normals by the inverse transpose), as hi/lo pairs."""
+    from ..blender.mesh_frame import TANGENT_ATTRIBUTE, TANGENT_W_ATTRIBUTE, VERTEX_NORMAL_ATTRIBUTE
     from ..blender.nodes.graph import Graph
-    from .scenes import TANGENT_ATTRIBUTE, TANGENT_W_ATTRIBUTE, VERTEX_NORMAL_ATTRIBUTE
 
     g = Graph(mat.node_tree)
 

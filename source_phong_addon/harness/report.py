@@ -46,7 +46,7 @@ SPECULAR_BOUNDS = {"bsdf_median": 0.05, "bsdf_worst": 0.10, "osl_worst": 0.02}  
 
 
 # The G-buffer is render.py's (RENDER_LAYOUT, docs/formats.md §3): world position, UV, coverage
-# and the interpolated per-vertex frame of the mesh (scenes.write_vertex_frame), never a node
+# and the interpolated per-vertex frame of the mesh (blender/mesh_frame.py: write_engine_frame), never a node
 # group's own shading normal or alpha: the model applies the normal map itself (spec §2.1, §2.2),
 # so a wrong normal in any mode shows in its error.
 

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..blender.mesh_frame import write_engine_frame
 from ..core.ambient_cube import AmbientCube
 
 SCENES = ("sphere", "plane")
@@ -142,43 +143,12 @@ def _plane(scene: Any) -> Any:
     return _link_smooth(scene, mesh, "plane")
 
 
-# Corner attributes holding the engine's per-vertex tangent frame (spec §2.1): what a vertex
-# shader receives, so a render can interpolate exactly that and write it to the G-buffer.
-VERTEX_NORMAL_ATTRIBUTE = "source_phong_vertex_normal"
-TANGENT_ATTRIBUTE = "source_phong_tangent"
-TANGENT_W_ATTRIBUTE = "source_phong_tangent_w"
-
-
-def write_vertex_frame(mesh: Any, uv_map: str = "UVMap") -> None:
-    """Store each corner's vertex normal, MikkTSpace tangent S and the engine's tangent w as
-    corner attributes (object space): interpolated by the renderer with no renormalisation, as
-    the engine interpolates its vertex outputs (spec §2.1). w is the binormal sign in D3D
-    texture space, where v grows downward: w = -(Blender's bitangent_sign) (docs/formats.md §5)."""
-    import numpy as np
-
-    mesh.calc_tangents(uvmap=uv_map)
-    n = len(mesh.loops)
-    normal = np.empty(3 * n, dtype=np.float32)
-    mesh.corner_normals.foreach_get("vector", normal)
-    tangent = np.empty(3 * n, dtype=np.float32)
-    mesh.loops.foreach_get("tangent", tangent)
-    sign = np.empty(n, dtype=np.float32)
-    mesh.loops.foreach_get("bitangent_sign", sign)
-    for name, kind, key, data in ((VERTEX_NORMAL_ATTRIBUTE, "FLOAT_VECTOR", "vector", normal),
-                                  (TANGENT_ATTRIBUTE, "FLOAT_VECTOR", "vector", tangent),
-                                  (TANGENT_W_ATTRIBUTE, "FLOAT", "value", -sign)):
-        if name in mesh.attributes:
-            mesh.attributes.remove(mesh.attributes[name])
-        mesh.attributes.new(name, kind, "CORNER").data.foreach_set(key, data)
-    mesh.free_tangents()
-
-
 def _link_smooth(scene: Any, mesh: Any, name: str) -> Any:
     import bpy
 
     for poly in mesh.polygons:
         poly.use_smooth = True
-    write_vertex_frame(mesh)
+    write_engine_frame(mesh, "UVMap")  # the engine's per-vertex frame, for the G-buffer (spec §2.1)
     obj = bpy.data.objects.new(name, mesh)
     scene.collection.objects.link(obj)
     return obj

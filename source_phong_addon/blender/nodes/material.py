@@ -50,6 +50,7 @@ def build_material(
     uber: bool = False,
     name: str | None = None,
     engine: str | None = None,
+    engine_frame: bool = False,
 ) -> Any:
     """A new Blender material in Source-exact mode.
 
@@ -61,6 +62,9 @@ def build_material(
     lookups are one image node each instead of the 4-tap bilinear (sampling.py) that EEVEE
     needs (sRGB textures keep the 4 taps: Cycles would decode after filtering, spec Q5); None
     (default) or "eevee" builds the exact 4-tap lookups, right in every engine and device.
+    ``engine_frame``: apply the normal map in the engine's per-vertex frame, read from the mesh's
+    corner attributes (blender/mesh_frame.py: write_engine_frame; spec §2.1, §2.2), falling back
+    per mesh to Blender's Normal Map node where the mesh has none of them.
     """
     from .unlit import build_unlit_material, is_unlit
 
@@ -77,8 +81,9 @@ def build_material(
     node.name = "Source Phong"
     mat["source_phong_group"] = group.name
     mat["source_phong_path"] = material.path
+    mat["source_phong_frame"] = "engine" if engine_frame else "normal-map"
     uv = g.node("ShaderNodeUVMap").outputs["UV"]
-    _feed_surface(g, node, material, spec, tex, uv, native=engine == "cycles")
+    _feed_surface(g, node, material, spec, tex, uv, native=engine == "cycles", engine_frame=engine_frame)
     _bind_lighting(node, ambient, lights)
     _write_output(g, mat, node, material, spec, engine, tex.get("base"))
     return mat
@@ -106,7 +111,7 @@ def _specialised_group(material: SourceMaterial, tex: Mapping[str, Texture], kin
 
 
 def _feed_surface(g: Graph, node: Any, material: SourceMaterial, spec: Specialisation,
-                  tex: Mapping[str, Texture], uv: Any, native: bool) -> Any:
+                  tex: Mapping[str, Texture], uv: Any, native: bool, engine_frame: bool = False) -> Any:
     """spec §7 steps 1-2: the texture lookups, the shading normal, base, Phong mask, exponent map,
     self-illumination mask, detail and envmap mask on the group's inputs, and the parameter
     values; returns the shading normal."""
@@ -118,7 +123,7 @@ def _feed_surface(g: Graph, node: Any, material: SourceMaterial, spec: Specialis
     base_rgb, base_a = sampled.get("base", ((1.0, 1.0, 1.0), 1.0))  # linear: decoded per texel
     bump_rgb, bump_a = sampled.get("bump", (None, 1.0))
 
-    normal = _shading_normal(g, material, bump_rgb)
+    normal = _shading_normal(g, material, bump_rgb, engine_frame)
     g.feed(node.inputs["Normal"], normal)
     inputs = node.inputs
     if spec.base:
@@ -305,13 +310,14 @@ def _image_lookup(g: Graph, texture: Texture, uv: Any, native: bool = False) -> 
                     srgb=texture.colour_space == "sRGB")  # decoded per texel (spec Q5)
 
 
-def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
+def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any, engine_frame: bool = False) -> Any:
     """spec §2.2: bump-mapped N, or the interpolated vertex normal (bamask, fastpath, no skin path).
 
     The skin path without $bumpmap binds the flat normal texture (127, 127, 255) (spec §1.1, §7
     step 2), whose decoded tangent-space normal (-1/255, -1/255, 1) is tilted by ~0.32° from the
     vertex normal: that constant texel goes through the same tangent-space lookup as a bump map.
-    The plain VertexLitGeneric path (no skin shader, spec §0) binds no normal map at all."""
+    The plain VertexLitGeneric path (no skin shader, spec §0) binds no normal map at all.
+    ``engine_frame``: the engine's per-vertex frame from the mesh (:func:`_engine_frame_normal`)."""
     if m.fastpath or m.basemap_alpha_phong_mask or (bump_rgb is None and not m.phong):
         return g.node("ShaderNodeNewGeometry").outputs["Normal"]
     if bump_rgb is None:
@@ -327,7 +333,7 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
         if max(abs(r - 0.5), abs(gg - 0.5), abs(b - 0.5)) <= ZERO_TEXEL:
             r, gg, b = FLAT_TEXEL
         g.feed(nmap.inputs["Color"], (r, 1.0 - gg, b))
-        return nmap.outputs["Normal"]
+        return _engine_frame_normal(g, (r, 1.0 - gg, b), nmap) if engine_frame else nmap.outputs["Normal"]
     sep = g.node("ShaderNodeSeparateColor")
     g.links.new(bump_rgb, sep.inputs[0])
     comb = g.node("ShaderNodeCombineColor")
@@ -341,7 +347,62 @@ def _shading_normal(g: Graph, m: SourceMaterial, bump_rgb: Any) -> Any:
     texel.inputs[4].default_value = FLAT_TEXEL
     g.links.new(comb.outputs[0], texel.inputs[5])
     g.links.new(texel.outputs[1], nmap.inputs["Color"])
-    return nmap.outputs["Normal"]
+    return _engine_frame_normal(g, texel.outputs[1], nmap) if engine_frame else nmap.outputs["Normal"]
+
+
+def use_engine_frame(mat: Any) -> bool:
+    """Switch a Source-exact material built without ``engine_frame`` to it, in place: the Normal
+    Map node's consumers read :func:`_engine_frame_normal` instead. False if there is nothing to
+    switch (not Source-exact, already switched, or no normal map)."""
+    if mat.get("source_phong_frame") != "normal-map" or mat.node_tree is None:
+        return False
+    tree = mat.node_tree
+    nmaps = [n for n in tree.nodes if n.bl_idname == "ShaderNodeNormalMap"]
+    if len(nmaps) != 1:
+        return False
+    nmap = nmaps[0]
+    consumers = [lk.to_socket for lk in tree.links if lk.from_node == nmap]
+    colour = nmap.inputs["Color"]
+    texel = colour.links[0].from_socket if colour.is_linked else tuple(colour.default_value)[:3]
+    normal = _engine_frame_normal(Graph(tree), texel, nmap)
+    for socket in consumers:
+        tree.links.new(normal, socket)
+    mat["source_phong_frame"] = "engine"
+    return True
+
+
+def _engine_frame_normal(g: Graph, texel: Value, nmap: Any) -> Any:
+    """spec §2.2 N = normalize(S n.x + T n.y + Nv n.z) with n = 2 texel - 1 (not renormalised) and
+    S, T, Nv the engine's per-vertex tangent, binormal normalize(cross(N, S) w) and normal, as the
+    mesh's corner attributes hold them (mesh_frame.py), interpolated and not renormalised (spec
+    §2.1). ``texel`` has green flipped for Blender's bitangent (the Normal Map node's input): the
+    engine's binormal points the other way, so n.y = 1 - 2 texel.y. Taken to world space as
+    vectors (the engine's vertex shader applies the model matrix to all three). Where the mesh
+    has no such attributes (the tangent w reads 0, never ±1), the Normal Map node ``nmap``."""
+    from ..mesh_frame import BINORMAL_ATTRIBUTE, TANGENT_ATTRIBUTE, TANGENT_W_ATTRIBUTE, VERTEX_NORMAL_ATTRIBUTE
+
+    def attribute(name: str, output: str = "Vector") -> Any:
+        node = g.node("ShaderNodeAttribute", attribute_type="GEOMETRY")
+        node.attribute_name = name
+        return node.outputs[output]
+
+    def to_world(vec: Any) -> Any:
+        node = g.node("ShaderNodeVectorTransform", vector_type="VECTOR", convert_from="OBJECT", convert_to="WORLD")
+        g.feed(node.inputs[0], vec)
+        return node.outputs[0]
+
+    x, y, z = g.separate(texel)
+    n = (g.madd(x, 2.0, -1.0), g.madd(y, -2.0, 1.0), g.madd(z, 2.0, -1.0))
+    total: Value = (0.0, 0.0, 0.0)
+    for name, c in zip((TANGENT_ATTRIBUTE, BINORMAL_ATTRIBUTE, VERTEX_NORMAL_ATTRIBUTE), n, strict=True):
+        total = g.vadd(total, g.vscale(to_world(attribute(name)), c))
+    exact = g.vmath("NORMALIZE", total)
+    no_frame = g.math("LESS_THAN", g.math("ABSOLUTE", attribute(TANGENT_W_ATTRIBUTE, "Fac")), 0.5)
+    pick = g.node("ShaderNodeMix", data_type="VECTOR", clamp_factor=True)  # a + t (b - a): a exactly at t = 0
+    g.feed(pick.inputs[0], no_frame)
+    g.feed(pick.inputs[4], exact)
+    g.links.new(nmap.outputs["Normal"], pick.inputs[5])
+    return pick.outputs[1]
 
 
 def _kind(obj: Any) -> str:
