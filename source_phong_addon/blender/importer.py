@@ -117,7 +117,8 @@ def import_vmt(
     try:
         with _building_into(target, edits):
             if mode == "SOURCE":
-                mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name)
+                mat = build_material(material, textures, lights=list(lights)[:4], ambient=ambient, name=name,
+                                     engine_frame=target is not None and target.get("source_phong_frame") == "engine")
             else:
                 from .nodes.blender_lit import build_blender_lit
 

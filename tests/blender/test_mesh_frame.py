@@ -224,3 +224,20 @@ def test_the_operator_writes_the_frame_and_switches_the_materials(addon):
     assert mesh.materials[0]["source_phong_frame"] == "engine"
     with bpy.context.temp_override(selected_objects=[]), pytest.raises(RuntimeError, match="No mesh objects"):
         bpy.ops.object.source_phong_write_tangent_frame()  # an ERROR report raises in background mode
+
+
+def test_a_rebuild_keeps_the_engine_frame(addon):
+    """Re-importing into a material switched to the engine's frame keeps it switched, with one
+    engine-frame path (the switch's nodes count as built, not as user edits to keep)."""
+    from source_phong_addon.blender.importer import import_vmt
+    from source_phong_addon.blender.nodes.material import use_engine_frame
+
+    root = Path(__file__).resolve().parents[2] / "sample_vmts"
+    vmt = root / "materials" / "models" / "sample" / "constant_exponent.vmt"
+    first = import_vmt(vmt, roots=[root], assign=False).material
+    assert use_engine_frame(first)
+    count = len(first.node_tree.nodes)
+    again = import_vmt(vmt, roots=[root], assign=False).material
+    assert again == first and again["source_phong_frame"] == "engine"
+    assert len(again.node_tree.nodes) == count
+    assert sum(n.bl_idname == "ShaderNodeNormalMap" for n in again.node_tree.nodes) == 1

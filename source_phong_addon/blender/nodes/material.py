@@ -364,10 +364,16 @@ def use_engine_frame(mat: Any) -> bool:
     consumers = [lk.to_socket for lk in tree.links if lk.from_node == nmap]
     colour = nmap.inputs["Color"]
     texel = colour.links[0].from_socket if colour.is_linked else tuple(colour.default_value)[:3]
+    before = {n.name for n in tree.nodes}
     normal = _engine_frame_normal(Graph(tree), texel, nmap)
     for socket in consumers:
         tree.links.new(normal, socket)
     mat["source_phong_frame"] = "engine"
+    if "source_phong_built" in mat:  # the importer's record of built nodes (not user edits to keep)
+        import json
+
+        added = [n.name for n in tree.nodes if n.name not in before]
+        mat["source_phong_built"] = json.dumps(sorted(json.loads(mat["source_phong_built"]) + added))
     return True
 
 
