@@ -18,8 +18,9 @@ import math
 import os
 import signal
 import sys
+import threading
 from collections.abc import Iterator, Sequence
-from typing import IO
+from typing import IO, Any
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 EXIT_SIGINT, EXIT_PIPE, EXIT_SIGTERM = 128 + 2, 128 + 13, 128 + 15
@@ -41,7 +42,27 @@ class Terminated(BaseException):
 
 
 def _on_sigterm(signum, frame) -> None:  # the signal handler signature
+    if _in_blender_handler(frame):
+        # Blender catches what its handlers raise and prints a traceback: the signal is sent
+        # again once the handler has returned (a handler runs for milliseconds).
+        threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+        return
     raise Terminated()
+
+
+def _in_blender_handler(frame: Any) -> bool:
+    """Whether ``frame`` runs inside a function of ``bpy.app.handlers`` (or one it called)."""
+    bpy = sys.modules.get("bpy")
+    handlers = getattr(getattr(bpy, "app", None), "handlers", None)
+    if handlers is None:
+        return False
+    codes = {getattr(h, "__code__", None) for name in dir(handlers)
+             if isinstance(lst := getattr(handlers, name, None), list) for h in lst}
+    while frame is not None:
+        if frame.f_code in codes:
+            return True
+        frame = frame.f_back
+    return False
 
 
 def finite_json(payload: object) -> tuple[object, int]:

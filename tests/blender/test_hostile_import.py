@@ -263,3 +263,29 @@ def test_saved_textures_are_named_for_what_they_hold(tmp_path):
     assert files and any(f.suffix == ".exr" for f in files)
     for f in files:
         assert f.read_bytes()[:4] == {".png": b"\x89PNG", ".exr": b"v/1\x01"}[f.suffix], f.name
+
+
+SIGTERM_IN_HANDLER = """
+import os, signal, sys
+import bpy
+from source_phong_addon import cli
+
+def handler(*_):  # SIGTERM arrives while Blender runs one of its handlers, which swallow exceptions
+    os.kill(os.getpid(), signal.SIGTERM)
+    sum(range(100000))  # bytecodes: the Python-level signal handler runs in here
+
+bpy.app.handlers.load_factory_startup_post.append(bpy.app.handlers.persistent(handler))
+sys.exit(cli.main(["import", sys.argv[1], "--out", sys.argv[2], "--quiet"]))
+"""
+
+
+def test_sigterm_inside_a_blender_handler_still_stops_cleanly(tmp_path):
+    """A signal handled inside a bpy.app.handlers function is sent again once it returns: the
+    import stops with 143 and one line, no traceback, and writes nothing."""
+    out = tmp_path / "library.blend"
+    run = subprocess.run([sys.executable, "-c", SIGTERM_IN_HANDLER, str(SAMPLE_DIR), str(out)],
+                         capture_output=True, text=True, cwd=REPO, timeout=600,
+                         env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert run.returncode == 143, run.stderr[-2000:]
+    assert "Traceback" not in run.stderr and "terminated" in run.stderr, run.stderr[-2000:]
+    assert not out.exists() and not list(tmp_path.glob(".library.blend.*"))
