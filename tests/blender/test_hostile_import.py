@@ -275,7 +275,7 @@ def handler(*_):  # SIGTERM arrives while Blender runs one of its handlers, whic
     sum(range(100000))  # bytecodes: the Python-level signal handler runs in here
 
 bpy.app.handlers.load_factory_startup_post.append(bpy.app.handlers.persistent(handler))
-sys.exit(cli.main(["import", sys.argv[1], "--out", sys.argv[2], "--quiet"]))
+cli.exit_process(cli.main(["import", sys.argv[1], "--out", sys.argv[2], "--quiet"]))
 """
 
 
