@@ -3,9 +3,10 @@
 Images hold the texels exactly as stored. Textures decoded from an 8-bit-per-channel VTF format
 (every value is k/255) become PNG files packed into the .blend (``core.png``: encoded from the
 decoded array, no per-texel Python), which both engines read back as exactly k/255. Everything
-else (float VTFs, PNG/TGA sources, cube atlases) is a full-precision float buffer filled with
-one ``foreach_set`` (no half floats on the GPU) and packed at once as 32-bit OpenEXR (lossless:
-``_pack_float``). Every image is packed when it is created, so every import path (operator,
+else (float VTFs, PNG/TGA sources) is a full-precision float buffer filled with one
+``foreach_set`` (no half floats on the GPU) and packed at once as 32-bit OpenEXR (lossless:
+``_pack_float``). Cube atlases follow the same rule, and a float cube of float16 texels is
+packed as half-float OpenEXR (``cube_atlas``). Every image is packed when it is created, so every import path (operator,
 drag and drop, panel, batch) survives a save and reopen texel for texel. Blender never
 converts an in-memory float buffer's colour space, and it would do so in a different order in
 each engine for byte images, so the sRGB decode of base textures (spec §2.14) is done by nodes,
@@ -97,12 +98,16 @@ def _png_of(texels: np.ndarray) -> bytes:
 
 def _attach_png(img: Any, data: bytes) -> None:
     """Make ``img`` the packed PNG ``data`` (a file image: Blender decodes it when it is drawn)."""
+    _attach_file(img, data, "png", "PNG")
+
+
+def _attach_file(img: Any, data: bytes, ext: str, file_format: str) -> None:
     import bpy
 
     img.pack(data=data, data_len=len(data))
     img.source = "FILE"
-    img.filepath_raw = "//textures/" + bpy.path.clean_name(img.name) + ".png"
-    img.file_format = "PNG"
+    img.filepath_raw = "//textures/" + bpy.path.clean_name(img.name) + "." + ext
+    img.file_format = file_format
     _set_up(img)
 
 
@@ -161,13 +166,16 @@ def _images_by_key(bpy: Any, key: str) -> list[Any]:
 
 
 def cube_atlas(texture: Texture, frame: int = 0) -> Any:
-    """The envmap cube as one float image: the six faces (+X,-X,+Y,-Y,+Z,-Z, core.texture) stacked,
+    """The envmap cube as one image: the six faces (+X,-X,+Y,-Y,+Z,-Z, core.texture) stacked,
     face f's D3D row r (row 0 at the top of the face) at Blender row f * H + r, so that
-    ``nodes.sampling.cube`` addresses texels directly. Linear: an sRGB-space envmap (LDR,
-    spec §2.14) is decoded per texel *before* filtering, as core.model does for cubes."""
+    ``nodes.sampling.cube`` addresses texels directly. The texels are stored as decoded, at the
+    size their source needs and no more: an 8-bit VTF's (all k/255) as a byte image packed as
+    PNG (``_attach_png``, encoded on the pool inside ``batch()``), exactly k/255 in both
+    engines; a float cube whose texels are all float16 values (RGBA16161616F) as a half-float
+    OpenEXR (``_pack_half``); any other as 32-bit OpenEXR (``_pack_float``). An sRGB-space
+    envmap (LDR, spec §2.14) is decoded per texel before filtering, as core.model does for
+    cubes, by the lookup (``sampling.cube``, which reads ``CUBE_DECODE``), never here."""
     import bpy
-
-    from ..core.model import srgb_to_linear
 
     if texture.cube_faces is None:
         raise ValueError(f"{texture.path}: not a cubemap")
@@ -176,23 +184,70 @@ def cube_atlas(texture: Texture, frame: int = 0) -> Any:
         return candidate
     src = texture.cube_faces[frame % texture.cube_faces.shape[0]]
     n, h, w, _ = src.shape
-    # One float32 copy, filled a face at a time (float64 only for one face's sRGB decode): the
-    # atlas costs its own size, not a multiple of it (same values as decoding all at once).
+    name = ("cube " + image_name(texture))[-63:]
+    byte = is_8bit(texture)
+    img = bpy.data.images.new(name, width=w, height=n * h, alpha=True, float_buffer=not byte)
+    img["source_phong_colour_space"] = texture.colour_space
+    img[CUBE_DECODE] = texture.colour_space  # what sampling.cube decodes per texel
+    img[KEY] = key
+    if byte:
+        # One uint8 copy, filled a face at a time; PNG row 0 is the atlas's top (Blender's last
+        # row), so the rows go in reverse: face n - 1's last D3D row first.
+        atlas = np.empty((n * h, w, 4), np.uint8)
+        for f in range(n):
+            atlas[(n - 1 - f) * h:(n - f) * h] = to_bytes(src[f])[::-1]
+        if _pending is not None and n * h * w >= DEFER_TEXELS:
+            _pending.append((img, _pool.submit(encode_png, atlas)))
+        else:
+            _attach_png(img, encode_png(atlas))
+        return img
+    # One float32 copy, filled a face at a time (as core.model's _finite_texture: no NaN/inf).
     faces = np.empty((n, h, w, 4), np.float32)
     for f in range(n):
-        face = np.nan_to_num(np.asarray(src[f], dtype=np.float64), nan=0.0, posinf=3.4e38, neginf=-3.4e38)
-        if texture.colour_space == "sRGB":  # as core.model's _finite_texture, then its sRGB decode
-            face[..., :3] = srgb_to_linear(face[..., :3])
-        faces[f] = face
-    name = ("cube " + image_name(texture))[-63:]
-    img = bpy.data.images.new(name, width=w, height=n * h, alpha=True, float_buffer=True)
-    img.colorspace_settings.name = "Non-Color"
-    img["source_phong_colour_space"] = texture.colour_space
-    img.alpha_mode = "CHANNEL_PACKED"
-    if hasattr(img, "use_half_precision"):
-        img.use_half_precision = False
+        faces[f] = np.nan_to_num(np.asarray(src[f], dtype=np.float32), nan=0.0, posinf=3.4e38, neginf=-3.4e38)
+    _set_up(img)
     img.pixels.foreach_set(faces.ravel())
     img.update()
-    img[KEY] = key
-    _pack_float(img)
+    if _half_exact(faces):
+        del faces
+        _pack_half(img)
+    else:
+        _pack_float(img)
     return img
+
+
+CUBE_DECODE = "source_phong_cube_decode"  # on cube atlases: "sRGB" = decode each texel in the lookup
+HALF_MAX = 65504.0
+
+
+def _half_exact(px: np.ndarray) -> bool:
+    """Every value of ``px`` (float32) is a float16 value: a half-float file holds it exactly."""
+    step = 1 << 20  # a chunk at a time: the check costs a fraction of the image, not a copy
+    flat = px.reshape(-1)
+    for i in range(0, flat.size, step):
+        part = flat[i:i + step]
+        if np.abs(part).max(initial=0.0) > HALF_MAX or not np.array_equal(part.astype(np.float16), part):
+            return False
+    return True
+
+
+def _pack_half(img: Any) -> None:
+    """Pack a float image as half-float OpenEXR (ZIP, lossless for float16 values). ``Image.pack``
+    always writes 32-bit EXR, so the file is written through a scratch scene's render settings
+    (the user's scene is not touched) and its bytes are packed as for ``_attach_png``."""
+    import tempfile
+
+    import bpy
+
+    scene = bpy.data.scenes.new("source_phong_exr_half")
+    try:
+        s = scene.render.image_settings
+        s.file_format, s.color_mode, s.color_depth, s.exr_codec = "OPEN_EXR", "RGBA", "16", "ZIP"
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "atlas.exr")
+            img.save_render(path, scene=scene)
+            with open(path, "rb") as fh:
+                data = fh.read()
+    finally:
+        bpy.data.scenes.remove(scene)
+    _attach_file(img, data, "exr", "OPEN_EXR")

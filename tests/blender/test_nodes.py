@@ -962,3 +962,35 @@ def test_unlitgeneric_envmap_as_the_model(empty_scene, tmp_path):
     faces[0, 4] = faces[0, 4, ::-1]
     flipped = dict(tex, envmap=dataclasses.replace(tex["envmap"], cube_faces=faces))
     assert _error(r, _model(m, flipped, r).rgb) > 1.0
+
+
+@pytest.mark.render
+def test_unlitgeneric_8bit_srgb_envmap_as_the_model(empty_scene, tmp_path):
+    """An 8-bit sRGB envmap cube (LDR, spec §2.14) is a byte atlas of the stored texels
+    (images.cube_atlas), decoded per texel by the lookup before the bilinear (sampling.cube) as
+    core.model decodes the faces: the render matches the model with the faces decoded once; read
+    raw, or decoded twice, is wrong."""
+    from source_phong_addon.blender import images
+    from source_phong_addon.core.model import srgb_to_linear
+
+    m, tex = _unlit_case(envmap=True)
+    k = np.rint(np.clip(tex["envmap"].cube_faces, 0.0, 1.0) * 255.0)
+    faces = (k / 255.0).astype(np.float32)  # as vtf.decode gives an RGBA8888 cube
+    env = Texture("t/envmap8", "envmap", "sRGB", faces[:, 0].copy(), source_file="t/envmap8",
+                  format="RGBA8888", cube_faces=faces)
+    r = _render_plane(m, dict(tex, envmap=env), tmp_path)
+    atlas = images.cube_atlas(env)
+    assert not atlas.is_float and atlas[images.CUBE_DECODE] == "sRGB"
+
+    def as_raw(f):
+        px = f.astype(np.float64)
+        px[..., :3] = srgb_to_linear(px[..., :3])
+        return dataclasses.replace(env, colour_space="raw", format="RGBA32323232F",
+                                   cube_faces=px.astype(np.float32), pixels=px[:, 0].astype(np.float32))
+
+    once = as_raw(faces)
+    assert _error(r, _model(m, dict(tex, envmap=once), r).rgb) <= CYCLES_BOUND
+    raw = dataclasses.replace(env, colour_space="raw")
+    assert _error(r, _model(m, dict(tex, envmap=raw), r).rgb) > 3.0
+    twice = as_raw(once.cube_faces)
+    assert _error(r, _model(m, dict(tex, envmap=twice), r).rgb) > 3.0

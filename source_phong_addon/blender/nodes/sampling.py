@@ -310,7 +310,12 @@ def cube_face_coordinates(g: Graph, R: Value) -> tuple[Value, Value, Value]:
 
 def cube(g: Graph, atlas: Any, R: Value) -> Value:
     """Linear rgb of an envmap cube atlas along R: core.model.sample_cube (bilinear, clamped at
-    the edges of each face, no seamless filtering)."""
+    the edges of each face, no seamless filtering). An atlas of sRGB texels (``images.CUBE_DECODE``)
+    has each tap decoded before the blend, as core.model decodes the faces, then filters (spec
+    §2.14, Q5); an atlas without the mark holds linear texels."""
+    from ..images import CUBE_DECODE
+
+    srgb = atlas.get(CUBE_DECODE) == "sRGB"
     w, h6 = (int(v) for v in atlas.size)
     h = h6 // 6
     face, u, v = cube_face_coordinates(g, R)
@@ -323,6 +328,7 @@ def cube(g: Graph, atlas: Any, R: Value) -> Value:
         for dx in (0, 1):
             idx = _vnode(g, "ADD", p0, (float(dx), float(dy), 0.0)) if (dx or dy) else p0
             idx = _clamp_index(g, idx, w, h, True, True)
-            taps.append(_tap(g, atlas, _vnode(g, "MULTIPLY_ADD", idx, scale, offset), "EXTEND")[0])
+            c = _tap(g, atlas, _vnode(g, "MULTIPLY_ADD", idx, scale, offset), "EXTEND")[0]
+            taps.append(srgb_decode(g, c) if srgb else c)
     c00, c10, c01, c11 = taps
     return _mix_vec(g, _mix_vec(g, c00, c10, fx), _mix_vec(g, c01, c11, fx), fy)
