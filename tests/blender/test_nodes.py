@@ -345,7 +345,12 @@ def _decoded(t):
         return t
     px = t.pixels.astype(np.float64)
     px[..., :3] = srgb_to_linear(px[..., :3])
-    return dataclasses.replace(t, colour_space="raw", pixels=px.astype(np.float32))
+    faces = t.cube_faces
+    if faces is not None:  # a cube's faces too: they are what the model samples
+        faces = faces.astype(np.float64)
+        faces[..., :3] = srgb_to_linear(faces[..., :3])
+        faces = faces.astype(np.float32)
+    return dataclasses.replace(t, colour_space="raw", pixels=px.astype(np.float32), cube_faces=faces)
 
 
 def _error(result, rgb, alpha=None, where=None):
@@ -671,6 +676,15 @@ def _unlit_case(mode=-1, envmap=False):
         tex["envmap"] = _cube_texture()
     return m, tex
 
+
+def _srgb_byte_cube(cube: Texture) -> Texture:
+    """``cube``'s faces as an 8-bit sRGB envmap (k/255, as vtf.decode gives an RGBA8888 cube)."""
+    k = np.rint(np.clip(cube.cube_faces, 0.0, 1.0) * 255.0)
+    faces = (k / 255.0).astype(np.float32)
+    return Texture("t/envmap8", "envmap", "sRGB", faces[:, 0].copy(), source_file="t/envmap8",
+                   format="RGBA8888", cube_faces=faces)
+
+
 # EEVEE writes its beauty as float16: one half-float step (2^-11 relative) of a value <= 1 is at
 # most 255 * (1.055 / 2.4) * 2^-11 = 0.055 sRGB levels; two steps leave room for llvmpipe's
 # float32 exp2/log2 in pow (blender_headless.md measured 0.046 against float64).
@@ -695,6 +709,8 @@ def _eevee_cases() -> dict:
     for mode in (0, 6):  # $detail: raw mod2x before the lighting, sRGB threshold fade after it
         cases[f"detail_{mode}"] = _detail_case(mode)
     cases["unlit_detail_envmap"] = _unlit_case(5, envmap=True)
+    m, tex = _unlit_case(envmap=True)
+    cases["unlit_envmap_8bit_srgb"] = (m, dict(tex, envmap=_srgb_byte_cube(tex["envmap"])))
     for mode in ("translucent", "alphatest", "additive_translucent"):
         m, tex = _opacity_case()
         cases[mode] = (_with(m, **OPACITY_CASES[mode][0]), tex)
@@ -971,26 +987,17 @@ def test_unlitgeneric_8bit_srgb_envmap_as_the_model(empty_scene, tmp_path):
     core.model decodes the faces: the render matches the model with the faces decoded once; read
     raw, or decoded twice, is wrong."""
     from source_phong_addon.blender import images
-    from source_phong_addon.core.model import srgb_to_linear
 
     m, tex = _unlit_case(envmap=True)
-    k = np.rint(np.clip(tex["envmap"].cube_faces, 0.0, 1.0) * 255.0)
-    faces = (k / 255.0).astype(np.float32)  # as vtf.decode gives an RGBA8888 cube
-    env = Texture("t/envmap8", "envmap", "sRGB", faces[:, 0].copy(), source_file="t/envmap8",
-                  format="RGBA8888", cube_faces=faces)
-    r = _render_plane(m, dict(tex, envmap=env), tmp_path)
+    env = _srgb_byte_cube(tex["envmap"])
+    tex = dict(tex, envmap=env)
+    r = _render_plane(m, tex, tmp_path)
     atlas = images.cube_atlas(env)
     assert not atlas.is_float and atlas[images.CUBE_DECODE] == "sRGB"
-
-    def as_raw(f):
-        px = f.astype(np.float64)
-        px[..., :3] = srgb_to_linear(px[..., :3])
-        return dataclasses.replace(env, colour_space="raw", format="RGBA32323232F",
-                                   cube_faces=px.astype(np.float32), pixels=px[:, 0].astype(np.float32))
-
-    once = as_raw(faces)
-    assert _error(r, _model(m, dict(tex, envmap=once), r).rgb) <= CYCLES_BOUND
+    assert _error(r, _model(m, tex, r).rgb) <= CYCLES_BOUND  # _model: the faces decoded once
     raw = dataclasses.replace(env, colour_space="raw")
     assert _error(r, _model(m, dict(tex, envmap=raw), r).rgb) > 3.0
-    twice = as_raw(once.cube_faces)
+    once = _decoded(env)
+    twice = dataclasses.replace(once, colour_space="sRGB")
     assert _error(r, _model(m, dict(tex, envmap=twice), r).rgb) > 3.0
+
