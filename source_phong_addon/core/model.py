@@ -54,6 +54,7 @@ from .gbuffer import GBuffer, ModelResult, covered_pixels, flatten
 from .lights import Light, light_vectors
 from .model_constants import ShaderConstants, constant_exponent, needs_exponent_texture, shader_constants, uv_lookups
 from .params import SourceMaterial
+from .resolve import shader_model
 from .sampler import (
     FLT_MAX,
     EnvCube,
@@ -663,8 +664,8 @@ def evaluate(
     with 6 frames is used as the cube, else the envmap term is 0 (with a warning).
     Returns linear RGB before LINEAR_LIGHT_SCALE, fog and the LDR clamp (spec §7 step 12).
     """
-    if material.shader == "unlitgeneric":  # its own shader (core/unlit.py), never the lit skin path
-        from .unlit import evaluate as evaluate_unlit
+    if shader_model(material.shader) == "unlitgeneric":  # its own terms (core/unlit.py), and the
+        from .unlit import evaluate as evaluate_unlit  # fallback of every shader not modelled
 
         return evaluate_unlit(material, textures, gbuffer, camera_position, envmap=envmap, terms=terms)
     warnings: list[str] = []

@@ -31,7 +31,10 @@ _VERSION = 2
 
 
 def is_unlit(material: SourceMaterial) -> bool:
-    return material.shader.lower() == "unlitgeneric"
+    """UnlitGeneric, and the fallback of every shader not modelled (core.resolve.shader_model)."""
+    from ...core.resolve import shader_model
+
+    return shader_model(material.shader.lower()) == "unlitgeneric"
 
 
 def _features(m: SourceMaterial, has_mask: bool) -> tuple[bool, bool, str]:
