@@ -26,7 +26,7 @@ from ..core.ingest import load
 from ..core.params import SourceMaterial
 from .lights import scene_lights, unsupported_lights, world_ambient_notes
 from .nodes.material import build_material
-from .preferences import addon_preferences
+from .preferences import addon_preferences, missing_mode
 from .proxies import apply_proxies
 
 
@@ -101,7 +101,7 @@ def import_vmt(
         check_vmt_file(path)  # a readme, a VTF or binary data is refused, never imported best-effort
         key = material_key(path)  # once: resolving a deep path costs a system call per component
     if loaded is None:
-        loaded = load(path, roots=roots, game=game, profile=profile)
+        loaded = load(path, roots=roots, game=game, profile=profile, missing=missing_mode(context))
     material, textures, warnings = loaded
     light_notes: list[str] = []
     if lights is None:
@@ -136,8 +136,18 @@ def import_vmt(
         _assign_to_selected(context, mat)
     if mat.users == 0:  # imported unassigned: a material with no users is dropped on save
         mat.use_fake_user = True
-    missing = [f"{role}: {t.path}" for role, t in sorted(textures.items()) if t.stand_in and t.path]
-    return ImportResult(mat, material, warnings, updated=target is not None, missing=missing)
+    return ImportResult(mat, material, warnings, updated=target is not None, missing=missing_textures(textures))
+
+
+MISSING_KEY = "source_phong_missing"  # "role: path" lines: the textures bound as stand-ins
+
+
+def missing_textures(textures: Mapping[str, Any]) -> list[str]:
+    """"role: path" of each texture the VMT names that was not found (or refused, or not
+    decodable), bound as the error texture or the neutral stand-in. ``env_cubemap`` is not one:
+    it names the map's cubemap, which no file holds (``core.textures``)."""
+    return [f"{role}: {t.path}" for role, t in sorted(textures.items())
+            if t.stand_in and t.path and not (role == "envmap" and t.path == "env_cubemap")]
 
 
 def _settings(context: Any, roots: Sequence[str | Path] | None, profile: str | None,
@@ -178,6 +188,7 @@ def _finish(mat: Any, path: str | Path, material: SourceMaterial, textures: Mapp
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
     warnings = list(warnings) + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
     record(mat, path, material, warnings, key)
+    mat[MISSING_KEY] = "\n".join(missing_textures(textures))
     _record_build(mat, edits.kept if edits is not None else set())
     _reapply(mat, edits)
     if engine:
@@ -533,7 +544,8 @@ def shade_objects(
                                    list(match.candidates))
                 if match.status == FOUND:
                     try:
-                        material, textures, warnings, key = load_located(finder.fs, match, profile)
+                        material, textures, warnings, key = load_located(finder.fs, match, profile,
+                                                                         missing=missing_mode(context))
                         display = (Path(match.located.file) / match.path if match.located.archive
                                    else Path(match.located.file))
                         result = import_vmt(display, context=context, profile=profile, mode=mode, lights=lights,
@@ -591,7 +603,8 @@ def import_from_game(name: str, finder: Any, **kwargs: Any) -> ImportResult:
         raise SourcePhongError(f"not found in the game's files (looked for {', '.join(match.tried) or name})", name)
     prefs = addon_preferences(kwargs.get("context"))
     profile = kwargs.pop("profile", None) or (prefs.profile if prefs else "sdk2013-mp")
-    material, textures, warnings, key = load_located(finder.fs, match, profile)
+    material, textures, warnings, key = load_located(finder.fs, match, profile,
+                                                     missing=missing_mode(kwargs.get("context")))
     display = Path(match.located.file) / match.path if match.located.archive else Path(match.located.file)
     result = import_vmt(display, profile=profile, loaded=(material, textures, warnings), key=key, **kwargs)
     record_search(result.material, finder.fs, match.path)

@@ -38,6 +38,24 @@ def _group_node(mat):
     return mat.node_tree.nodes.get("Source Phong")
 
 
+REPORT_SECTIONS = (  # title, the material's property (lines), icon
+    ("Missing textures", "source_phong_missing", "TEXTURE"),  # role: path, bound as a stand-in
+    ("Warnings", "source_phong_warnings", "ERROR"),
+    ("Unsupported", "source_phong_unsupported", "CANCEL"),
+)
+
+
+def report_sections(mat) -> list[tuple[str, str, list[str]]]:
+    """What the panel lists under the import's report: (title, icon, lines) for each section
+    with lines, the missing textures by role first (what the importer recorded)."""
+    out = []
+    for title, key, icon in REPORT_SECTIONS:
+        lines = [ln for ln in str(mat.get(key, "")).splitlines() if ln]
+        if lines:
+            out.append((title, icon, lines))
+    return out
+
+
 class SOURCEPHONG_OT_reimport(bpy.types.Operator):
     """Read the VMT again and rebuild this material with the chosen lights and the world's ambient"""
 
@@ -140,14 +158,11 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Reset edits", icon="LOOP_BACK").reset = True
         row.operator("object.source_phong_shade_from_game", icon="MATERIAL")
-        for title, key, icon in (("Warnings", "source_phong_warnings", "ERROR"),
-                                 ("Unsupported", "source_phong_unsupported", "CANCEL")):
-            lines = [ln for ln in str(mat.get(key, "")).splitlines() if ln]
-            if lines:
-                box = layout.box()
-                box.label(text=f"{title} ({len(lines)})", icon=icon)
-                for line in lines:
-                    box.label(text=line)
+        for title, icon, lines in report_sections(mat):
+            box = layout.box()
+            box.label(text=f"{title} ({len(lines)})", icon=icon)
+            for line in lines:
+                box.label(text=line)
         params = json.loads(mat.get("source_phong_params", "{}") or "{}")
         if params:
             box = layout.box()

@@ -14,6 +14,12 @@ MODES = (
     ("SOURCE", "Source-exact", "The node group evaluates the engine's lighting itself"),
     ("BLENDER", "Blender-lit", "Blender BSDFs fitted to the engine's lobe"),
 )
+MISSING_TEXTURES = (
+    ("ERROR", "Engine error texture",
+     "What the engine binds for a texture it cannot find: its magenta and black checker (core.textures)"),
+    ("NEUTRAL", "Neutral stand-in",
+     "What an unset slot binds (spec §1.1): white, a flat normal, no reflection"),
+)
 
 
 def addon_key() -> str:
@@ -26,6 +32,13 @@ def addon_preferences(context=None):
     context = context or bpy.context
     addon = context.preferences.addons.get(addon_key())
     return addon.preferences if addon else None
+
+
+def missing_mode(context=None) -> str:
+    """What a missing texture binds on import, as ``core.textures`` names it: "error" (the
+    engine's error texture, also without the add-on enabled) or "neutral" (the preference)."""
+    prefs = addon_preferences(context)
+    return "neutral" if prefs is not None and prefs.missing_textures == "NEUTRAL" else "error"
 
 
 class SourcePhongGameFolder(bpy.types.PropertyGroup):
@@ -116,6 +129,10 @@ class SourcePhongPreferences(bpy.types.AddonPreferences):
     )
     profile: bpy.props.EnumProperty(name="Default profile", items=PROFILES, default="sdk2013-mp")
     mode: bpy.props.EnumProperty(name="Default mode", items=MODES, default="SOURCE")
+    missing_textures: bpy.props.EnumProperty(
+        name="Missing textures", items=MISSING_TEXTURES, default="ERROR",
+        description="What a texture the VMT names but the game's files lack is bound as (every import path)",
+    )
 
     def search_paths(self) -> list[str]:
         """The game folders, gameinfo.txt files and VPKs to search, in order: the enabled ones of
@@ -150,6 +167,7 @@ class SourcePhongPreferences(bpy.types.AddonPreferences):
         row = layout.row()
         row.prop(self, "profile")
         row.prop(self, "mode")
+        layout.prop(self, "missing_textures")
 
 
 CLASSES = [SourcePhongGameFolder, SOURCEPHONG_UL_game_folders, SOURCEPHONG_OT_game_folder_add,

@@ -20,10 +20,14 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .filesystem import GameFileSystem, Located, PathEscapeError, engine_files, normalise_path
 from .params import SourceMaterial
 from .texture import Texture
+
+if TYPE_CHECKING:
+    from .textures import MissingMode
 
 __all__ = ["MaterialFinder", "MaterialMatch", "engine_vmt_path", "load_located", "slot_base_name"]
 
@@ -111,11 +115,12 @@ class MaterialFinder:
 
 
 def load_located(
-    fs: GameFileSystem, match: MaterialMatch, profile: str = "sdk2013-mp"
+    fs: GameFileSystem, match: MaterialMatch, profile: str = "sdk2013-mp", *, missing: MissingMode = "error"
 ) -> tuple[SourceMaterial, dict[str, Texture], list[str], str]:
     """Read and resolve a found VMT (loose or inside a VPK) through ``fs``; decode its textures
-    (the shared ``TextureCache``). Returns (material, textures, warnings, key): ``key`` names the
-    file for re-imports (the loose file's path, or ``archive_dir.vpk:materials/...``)."""
+    (the shared ``TextureCache``; a missing one binds ``missing``'s stand-in, ``core.textures``).
+    Returns (material, textures, warnings, key): ``key`` names the file for re-imports
+    (the loose file's path, or ``archive_dir.vpk:materials/...``)."""
     from .errors import SourcePhongError
     from .resolve import resolve
     from .textures import load_textures
@@ -132,6 +137,6 @@ def load_located(
     display = Path(hit.file) / match.path if hit.archive else Path(hit.file)
     evaluated = read_vmt(display, fs=fs, profile=profile, data=data)
     material = resolve(evaluated, fs)
-    textures, tex_warnings = load_textures(material, fs)
+    textures, tex_warnings = load_textures(material, fs, missing=missing)
     key = hit.location if hit.archive else str(Path(hit.file).resolve())
     return material, dict(textures), list(material.warnings) + list(tex_warnings), key
