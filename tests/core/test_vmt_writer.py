@@ -17,8 +17,9 @@ from source_phong_addon.core.vmt_writer import (
     inverse_color,
 )
 
-BASE = '"VertexLitGeneric"\n{\n\t// a comment\n\t"$basetexture" "m/b"\n\t"$bumpmap" "m/n"\n\t"$phong" "1"\n' \
-       '\t"$rimlight" "1"\n\t"$phongboost" "9"\n\t"$unknownkey" "keep me"\n\t"Proxies" { "Sine" { "resultVar" "$alpha" } }\n}\n'
+BASE = ('"VertexLitGeneric"\n{\n\t// a comment\n\t"$basetexture" "m/b"\n\t"$bumpmap" "m/n"\n\t"$phong" "1"\n'
+        '\t"$rimlight" "1"\n\t"$phongboost" "9"\n\t"$unknownkey" "keep me"\n'
+        '\t"Proxies" { "Sine" { "resultVar" "$alpha" } }\n}\n')
 
 
 def _vmt(tmp_path: Path, text: str, name: str = "x") -> Path:
