@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import bpy
-from bpy_extras.io_utils import ImportHelper
+from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..core.errors import SourcePhongError
 from .preferences import MODES, PROFILES
@@ -187,6 +187,45 @@ class SOURCEPHONG_OT_shade_from_game(bpy.types.Operator):
         return {"FINISHED"} if counts.get(FOUND) else {"CANCELLED"}
 
 
+class SOURCEPHONG_OT_export_vmt(bpy.types.Operator, ExportHelper):
+    """Write this material's VMT with its edited parameters (the Source-exact group's inputs);
+    everything else the VMT says (textures, proxies, unknown keys) is kept as written"""
+
+    bl_idname = "material.source_phong_export_vmt"
+    bl_label = "Export VMT"
+    bl_options = {"REGISTER"}
+
+    filename_ext = ".vmt"
+    filter_glob: bpy.props.StringProperty(default="*.vmt", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        mat = getattr(context, "material", None)
+        return mat is not None and "source_phong_vmt" in mat
+
+    def invoke(self, context, event):
+        if not self.filepath:  # beside the original, as <name>_edited.vmt (never overwritten unasked)
+            src = Path(str(context.material["source_phong_vmt"]))
+            folder = src.parent if src.parent.is_dir() else Path(bpy.path.abspath("//") or ".")
+            self.filepath = str(folder / f"{src.stem}_edited.vmt")
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        from .export import export_material
+
+        try:
+            written = export_material(context.material, self.filepath, context)
+        except (SourcePhongError, OSError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        for note in written.notes:
+            self.report({"WARNING"}, note)
+        names = ", ".join(sorted(written.values)) or "nothing edited"
+        self.report({"INFO"}, f"Wrote {self.filepath}: {names}")
+        return {"FINISHED"}
+
+
 class SOURCEPHONG_FH_vmt(bpy.types.FileHandler):
     """Drop .vmt files into the 3D viewport to import them."""
 
@@ -222,3 +261,4 @@ def unregister_hooks() -> None:
 
 CLASSES = [SOURCEPHONG_OT_import_vmt, SOURCEPHONG_OT_import_engine_path, SOURCEPHONG_OT_shade_from_game,
            SOURCEPHONG_FH_vmt]
+CLASSES.append(SOURCEPHONG_OT_export_vmt)  # material panel: Export VMT

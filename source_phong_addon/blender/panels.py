@@ -158,6 +158,7 @@ class SOURCEPHONG_PT_material(bpy.types.Panel):
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Re-import from VMT", icon="FILE_REFRESH")
         row.operator(SOURCEPHONG_OT_reimport.bl_idname, text="Reset edits", icon="LOOP_BACK").reset = True
         row.operator("object.source_phong_shade_from_game", icon="MATERIAL")
+        layout.operator("material.source_phong_export_vmt", icon="EXPORT")
         for title, icon, lines in report_sections(mat):
             box = layout.box()
             box.label(text=f"{title} ({len(lines)})", icon=icon)

@@ -138,6 +138,9 @@ def parameters_for_inputs(
             out.values["$phongfresnelranges"] = format_value(ranges)
         elif name == "Color":
             c2 = _var_vec3(evaluated, "$color2", (1.0, 1.0, 1.0))
+            if any(c == 0.0 for c in c2):  # a zero $color2 component hides any $color: it becomes 1
+                c2 = tuple(c if c != 0.0 else 1.0 for c in c2)
+                out.values["$color2"] = format_value(c2)
             out.values["$color"] = format_value([inverse_color(v, c2[i]) for i, v in enumerate(_vec(value))])
         elif name in ("Selfillum Fresnel", "Selfillum Brightness"):
             _selfillum_fresnel(material, inputs, out)

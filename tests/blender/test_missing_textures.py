@@ -80,7 +80,9 @@ def _game(root: Path) -> Path:
 
 def _close(a: list[list[float]], b: list[list[float]]) -> bool:
     # The images hold float32 copies of k/255 values: equal to float32 rounding (half an ulp of 1).
-    return len(a) == len(b) and all(abs(x - y) <= 2**-24 for u, v in zip(a, b, strict=True) for x, y in zip(u, v))
+    if len(a) != len(b):
+        return False
+    return all(abs(x - y) <= 2**-24 for u, v in zip(a, b, strict=True) for x, y in zip(u, v, strict=True))
 
 
 def test_preference_chooses_the_stand_in_and_the_panel_lists_missing_roles(tmp_path):

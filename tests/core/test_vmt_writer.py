@@ -104,3 +104,11 @@ def test_color_passes_the_gamma_table_exactly_on_its_entries_and_within_half_a_s
         assert bound <= ((243 / 255) ** 2.2 - (242 / 255) ** 2.2) / 2 or v > (242 / 255) ** 2.2
     # the widest gap: between the last entry below 0.95 (k = 242) and 1
     assert color_error_bound(0.95) == pytest.approx((1 - (242 / 255) ** 2.2) / 2)
+
+
+def test_a_zero_color2_is_lifted_so_that_the_edited_color_shows(tmp_path):
+    path = _vmt(tmp_path, BASE.replace('"$phong" "1"', '"$phong" "1"\n\t"$color2" "[0 0.5 1]"'))
+    entry = (128 / 255) ** 2.2  # a table entry (spec §2.14): exact through $color × $color2
+    _export(path, {"Color": (entry, entry, entry, 1.0)})
+    assert read_material(path).color == pytest.approx((entry,) * 3, rel=1e-12)
+    assert '"$color2" "[1 0.5 1]"' in path.read_text()
