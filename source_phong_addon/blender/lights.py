@@ -8,13 +8,16 @@ with auto-run scripts off, headless and in renders).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 from ..core import lights as core_lights
 from ..core.ambient_cube import AmbientCube
 
-BLENDER_KINDS = {"POINT": "point", "SPOT": "spot", "SUN": "sun"}
+BLENDER_KINDS = {"POINT": "point", "SPOT": "spot", "SUN": "sun",
+                 "AREA": "spot"}  # its far field: core.lights (a 180° spot with a cosine falloff)
+AREA_CONE = (math.cos(math.pi / 2.0), 1.0, 1.0)  # the Cone input of that spot: cos(phi/2), 1/(1 - cos(phi/2)), exponent
 
 
 def colour_scale(kind: str) -> float:
@@ -43,10 +46,14 @@ def scene_lights(scene: Any, limit: int = 4) -> list[Any]:
 
 
 def unsupported_lights(scene: Any) -> list[str]:
-    """A line for every visible light the engine has no kind for (area lights)."""
+    """A line for every visible light the engine has no kind for, and for each it approximates
+    (area lights: the spot of their far field, core.lights)."""
+    lights = [o for o in sorted(scene.objects, key=lambda o: o.name) if o.type == "LIGHT" and light_visible(o)]
     return [f"light {o.name!r} ({o.data.type.lower()}) is left out: the engine's local lights are point, spot "
-            "and directional (spec §3)" for o in sorted(scene.objects, key=lambda o: o.name)
-            if o.type == "LIGHT" and o.data.type not in BLENDER_KINDS and light_visible(o)]
+            "and directional (spec §3)" for o in lights if o.data.type not in BLENDER_KINDS] + [
+        f"light {o.name!r} (area) is approximated by the engine's spot at its centre along its normal, 180° cone "
+        "with a cosine falloff and the same power (exact far away, R²/d² too bright at distance d from an "
+        "area of radius R; shape and spread not followed)" for o in lights if o.data.type == "AREA"]
 
 
 def slot_kinds(group_node: Any) -> list[str]:
@@ -202,7 +209,11 @@ def bind_light(group_node: Any, slot: int, obj: Any) -> None:
         for c, axis in enumerate("XYZ"):
             _driver(position, c, "p", [("p", "TRANSFORMS", obj, f"LOC_{axis}")])
         inputs[f"Light {slot} Attenuation"].default_value = engine_light(obj).attenuation
-    if kind == "spot":
+    if kind == "spot" and data.type == "AREA":  # no cone to follow: the far field's constants
+        cone = inputs[f"Light {slot} Cone"]
+        cone.driver_remove("default_value")
+        cone.default_value = AREA_CONE
+    elif kind == "spot":
         cone = inputs[f"Light {slot} Cone"]
         sb = [("s", "PROP", data, "spot_size"), ("b", "PROP", data, "spot_blend")]
         _driver(cone, 0, _COS_OUTER, sb)

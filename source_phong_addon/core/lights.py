@@ -25,6 +25,21 @@ Blender's is a smoothstep (largest difference 0.096 of the light, at 21% and 79%
 No power of a linear ramp equals a smoothstep, so this is the documented approximation; the
 Source-exact node group evaluates the engine's ramp, so renders and the model agree exactly.
 
+Area lights have no engine counterpart; one becomes the engine light with the same far field.
+A Blender area light of power P is a one-sided Lambertian emitter (radiance P/(pi A) over its
+area A, Cycles' ``eval_fac = 1/(pi A)``): seen from d much larger than its size its intensity
+is P/pi * max(cos a, 0) W/sr about its normal. The engine's spot with the outer cone at its
+largest, phi = pi (the SetLight clamp), the inner cone theta = 0 and exponent 1 has exactly
+that falloff, spot = saturate((cos a - cos(pi/2)) / (1 - cos(pi/2))) = max(cos a, 0), so
+
+    area, power P:                C = P/pi^2 * rgb (the point light's P/(4 pi^2) for the
+                                  intensity P/pi instead of P/(4 pi)), a spot at its centre
+                                  along its -Z axis, phi = pi, theta = 0, exponent 1.
+
+Nearer, the engine's inverse square from the centre overstates the irradiance of the finite
+emitter: on the axis of a disk of radius R, E_exact/E_spot = d^2/(d^2 + R^2), an error of
+R^2/d^2 (1% at ten radii). Blender's area spread (Cycles) and shape are not followed.
+
 The light colour multiplies (Blender's colour is linear scene-referred, as the engine's is).
 Blender's per-light diffuse/specular factors, soft radius and custom distance are not part of
 the mapping (keep radius 0 for an exact point light).
@@ -175,7 +190,8 @@ def direction_to_light(light: Light, position: np.ndarray) -> np.ndarray:
 
 # --- Blender <-> engine units ----------------------------------------------------------------------
 
-_BLENDER_KINDS = {"point": "point", "spot": "spot", "sun": "directional", "directional": "directional"}
+_BLENDER_KINDS = {"point": "point", "spot": "spot", "sun": "directional", "directional": "directional",
+                  "area": "spot"}  # area: the spot with its far field (module docstring)
 
 
 def blender_spot_factor(cos_axis: np.ndarray, spot_size: float, spot_blend: float) -> np.ndarray:
@@ -199,14 +215,14 @@ def light_from_blender(
 ) -> Light:
     """The engine light that gives a Lambert surface the radiance of this Blender light.
 
-    ``kind`` is Blender's ``Light.type`` (POINT, SPOT, SUN; AREA is not an engine light),
+    ``kind`` is Blender's ``Light.type`` (POINT, SPOT, SUN; AREA as the spot of its far field),
     ``color`` its linear colour, ``energy`` its power in W (point, spot) or strength in W/m^2
     (sun), ``direction`` the light's -Z axis in world space (where it points), ``spot_size`` and
     ``spot_blend`` as in Blender. See the module docstring for the derivation.
     """
     engine_type = _BLENDER_KINDS.get(str(kind).lower())
     if engine_type is None:
-        raise SourcePhongError(f"Blender light type {kind!r} has no engine equivalent (POINT, SPOT or SUN)")
+        raise SourcePhongError(f"Blender light type {kind!r} has no engine equivalent (POINT, SPOT, SUN or AREA)")
     rgb = tuple(float(c) for c in color)[:3]
     energy = float(energy)
     record = {
@@ -220,6 +236,10 @@ def light_from_blender(
         scale = energy / math.pi  # sun: C = S/pi
         return Light("directional", vec3(scale * c for c in rgb), direction=vec3(direction),
                      name=name, blender=record)
+    if str(kind).lower() == "area":  # C = P/pi^2, the whole half-space with a cosine falloff
+        return Light("spot", vec3(energy / math.pi**2 * c for c in rgb), position=vec3(position),
+                     direction=vec3(direction), attenuation=(0.0, 0.0, 1.0), inner_angle=0.0,
+                     outer_angle=math.pi, exponent=1.0, name=name, blender=record)
     scale = energy / (4.0 * math.pi**2)  # point: C = P/(4 pi^2), a = (0, 0, 1)
     colour = vec3(scale * c for c in rgb)
     if engine_type == "point":

@@ -78,7 +78,7 @@ def test_more_than_four_and_area_lights_are_reported(addon, empty_scene):
     from source_phong_addon.blender.importer import import_vmt
 
     lights = [_light(bpy, empty_scene, f"p{i}", energy=100.0, location=(0, 0, 1 + i)) for i in range(5)]
-    _light(bpy, empty_scene, "panel", "AREA")
+    _light(bpy, empty_scene, "panel", "AREA", location=(0, 0, 12))  # the weakest at the origin
     bpy.context.view_layer.update()
     result = import_vmt(RIM)
     node = result.material.node_tree.nodes["Source Phong"]
@@ -86,5 +86,6 @@ def test_more_than_four_and_area_lights_are_reported(addon, empty_scene):
     assert "Light 4 Color" not in node.inputs
     text = "\n".join(result.warnings)
     assert "'p4' is left out: the engine feeds at most 4 lights" in text  # the farthest, weakest one
-    assert "'panel' (area) is left out" in text
+    assert "'panel' (area) is approximated by the engine's spot" in text
+    assert "'panel' is left out: the engine feeds at most 4 lights" in text
     assert [result.material.source_phong.light_0, result.material.source_phong.light_3] == [lights[0], lights[3]]

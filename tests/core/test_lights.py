@@ -129,7 +129,7 @@ def test_round_trip_blender_engine_blender():
     with pytest.raises(ValueError, match="not inverse-square"):
         light_to_blender(Light("point", attenuation=(1.0, 0.0, 0.0)))
     with pytest.raises(ValueError, match="no engine equivalent"):
-        light_from_blender("AREA", (1, 1, 1), 10.0)
+        light_from_blender("MESH", (1, 1, 1), 10.0)  # AREA maps (tests/core/test_area_light.py)
 
 
 def test_json_form_round_trips_and_reports_errors():
