@@ -134,3 +134,21 @@ def test_export_operator_writes_the_edit(addon, tmp_path):
     with bpy.context.temp_override(material=mat):
         assert bpy.ops.material.source_phong_export_vmt(filepath=str(tmp_path / "x.vmt")) == {"FINISHED"}
     assert '"$rimlightboost" "3"' in (tmp_path / "x.vmt").read_text().lower()
+
+
+def test_a_material_found_in_a_vpk_exports_from_the_archives_text(empty_scene, tmp_path):
+    from source_phong_addon.blender.export import export_material
+    from source_phong_addon.blender.importer import game_filesystem, import_from_game
+    from source_phong_addon.core.game_materials import MaterialFinder
+    from source_phong_addon.core.resolve import read_material
+    from tests.core.test_game_materials import make_game
+
+    fs = game_filesystem(game=make_game(tmp_path / "game"))
+    mat = import_from_game("models/vpk/hands", MaterialFinder(fs), lights=[], asset=False, mode="SOURCE").material
+    mat.node_tree.nodes["Source Phong"].inputs["Phong Boost"].default_value = 2.5
+    out = tmp_path / "out" / "materials" / "models" / "vpk" / "hands.vmt"
+    out.parent.mkdir(parents=True)
+    export_material(mat, out)
+    assert read_material(out, fs=fs).boost == 2.5
+    original = fs.read("materials/models/vpk/hands.vmt").decode()
+    assert out.read_text(newline="") == original.replace('"$phongboost" "1"', '"$phongboost" "2.5"')
