@@ -151,4 +151,4 @@ def test_a_material_found_in_a_vpk_exports_from_the_archives_text(empty_scene, t
     export_material(mat, out)
     assert read_material(out, fs=fs).boost == 2.5
     original = fs.read("materials/models/vpk/hands.vmt").decode()
-    assert out.read_text(newline="") == original.replace('"$phongboost" "1"', '"$phongboost" "2.5"')
+    assert out.read_bytes().decode() == original.replace('"$phongboost" "1"', '"$phongboost" "2.5"')
