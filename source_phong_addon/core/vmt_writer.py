@@ -126,6 +126,9 @@ def parameters_for_inputs(
                                  "so the engine draws no specular whatever $phongboost says")
                 continue
             out.values[param] = format_value(_vec(value) if param in _VEC3 else float(_first(value)))
+            clamped = _clamped(param, value)
+            if clamped:
+                out.notes.append(f"{name}: {clamped}; a re-import reads it so")
         elif name == "Phong Exponent":
             factor = material.exponent.source == "factor" or material.exponent.factor != 0.0
             if factor and not material.fastpath:  # no exponent texture: k = 1 + factor (spec §2.5)
@@ -147,6 +150,18 @@ def parameters_for_inputs(
         else:
             out.notes.append(f"{name}: no $parameter feeds it (a profile constant or a texture); not written")
     return out
+
+
+def _clamped(param: str, value: InputValue) -> str:
+    """What the engine does to ``value`` of ``param`` that the group input does not (the table's
+    clamp column), or "" when it reads the value as written."""
+    if param == "$rimlightexponent" and _first(value) < 1.0:
+        return "the engine uses max($rimlightexponent, 1) (spec §2.10)"
+    if param == "$alpha" and not 0.0 <= _first(value) <= 1.0:
+        return "the engine clamps $alpha to [0, 1] (spec §2.8)"
+    if param == "$phongtint" and not any(_vec(value)):
+        return "$phongtint [0 0 0] means unset: no tint (spec §1.1)"
+    return ""
 
 
 def _first(value: InputValue) -> float:

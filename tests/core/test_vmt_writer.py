@@ -112,3 +112,23 @@ def test_a_zero_color2_is_lifted_so_that_the_edited_color_shows(tmp_path):
     _export(path, {"Color": (entry, entry, entry, 1.0)})
     assert read_material(path).color == pytest.approx((entry,) * 3, rel=1e-12)
     assert '"$color2" "[1 0.5 1]"' in path.read_text()
+
+
+def test_edits_the_engine_would_read_otherwise_are_named(tmp_path):
+    from source_phong_addon.core.vmt_writer import parameters_for_inputs
+
+    path = _vmt(tmp_path, BASE)
+    evaluated = read_vmt(path)
+    got = parameters_for_inputs(read_material(path), evaluated, {"Rim Exponent": 0.5, "Phong Tint": (0, 0, 0, 1),
+                                                                  "Envmap Scale": 2.0})
+    assert got.values == {"$rimlightexponent": "0.5", "$phongtint": "[0 0 0]"}
+    assert [n.split(":")[0] for n in got.notes] == ["Rim Exponent", "Phong Tint", "Envmap Scale"]
+
+
+def test_selfillum_fresnel_constants_go_back_to_min_max_exp(tmp_path):
+    path = _vmt(tmp_path, BASE.replace('"$phong" "1"', '"$phong" "1"\n\t"$selfillum" "1"\n\t"$selfillumfresnel" "1"'
+                                                          '\n\t"$selfillumfresnelminmaxexp" "[0.2 2 3]"'))
+    # spec §2.9: bias = min/max = 0.1, brightness = max; a new brightness keeps the bias
+    _export(path, {"Selfillum Brightness": 4.0, "Selfillum Fresnel": (0.25, 0.75, 5.0)})
+    lo, hi, exponent = read_material(path).selfillum.fresnel_min_max_exp
+    assert (lo, hi, exponent) == (1.0, 4.0, 5.0)
