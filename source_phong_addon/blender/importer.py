@@ -24,7 +24,7 @@ import bpy
 from ..core.filesystem import check_vmt_file
 from ..core.ingest import load
 from ..core.params import SourceMaterial
-from .lights import scene_lights, unsupported_lights, world_ambient_notes
+from .lights import approximated_lights, scene_lights, unsupported_lights, world_ambient_notes
 from .nodes.material import build_material
 from .preferences import addon_preferences, missing_mode
 from .proxies import apply_proxies
@@ -187,6 +187,8 @@ def _finish(mat: Any, path: str | Path, material: SourceMaterial, textures: Mapp
     back, the engine path and the asset mark. Returns the warnings with the proxies' added."""
     fps = scene.render.fps / scene.render.fps_base if scene is not None else 24.0
     warnings = list(warnings) + apply_proxies(mat, material, fps, textures)  # proxies -> drivers
+    if mode == "SOURCE":
+        warnings += approximated_lights(list(lights)[:4])  # the lights the group is fed
     record(mat, path, material, warnings, key)
     mat[MISSING_KEY] = "\n".join(missing_textures(textures))
     _record_build(mat, edits.kept if edits is not None else set())

@@ -46,14 +46,19 @@ def scene_lights(scene: Any, limit: int = 4) -> list[Any]:
 
 
 def unsupported_lights(scene: Any) -> list[str]:
-    """A line for every visible light the engine has no kind for, and for each it approximates
-    (area lights: the spot of their far field, core.lights)."""
-    lights = [o for o in sorted(scene.objects, key=lambda o: o.name) if o.type == "LIGHT" and light_visible(o)]
+    """A line for every visible light the engine has no kind for."""
     return [f"light {o.name!r} ({o.data.type.lower()}) is left out: the engine's local lights are point, spot "
-            "and directional (spec §3)" for o in lights if o.data.type not in BLENDER_KINDS] + [
-        f"light {o.name!r} (area) is approximated by the engine's spot at its centre along its normal, 180° cone "
-        "with a cosine falloff and the same power (exact far away, R²/d² too bright at distance d from an "
-        "area of radius R; shape and spread not followed)" for o in lights if o.data.type == "AREA"]
+            "and directional (spec §3)" for o in sorted(scene.objects, key=lambda o: o.name)
+            if o.type == "LIGHT" and o.data.type not in BLENDER_KINDS and light_visible(o)]
+
+
+def approximated_lights(lights: Sequence[Any]) -> list[str]:
+    """A line for each of ``lights`` (those fed to a material) that the engine can only
+    approximate: area lights, fed as the spot of their far field (core.lights)."""
+    return [f"light {o.name!r} (area) is approximated by the engine's spot at its centre along its normal, "
+            "180° cone with a cosine falloff and the same power (exact far away, R²/d² too bright at distance d "
+            "from an area of radius R; shape and spread not followed)"
+            for o in lights if o.type == "LIGHT" and o.data.type == "AREA"]
 
 
 def slot_kinds(group_node: Any) -> list[str]:

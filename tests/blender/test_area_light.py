@@ -40,3 +40,16 @@ def test_area_light_binds_as_the_far_field_spot(empty_scene):
     assert cone == pytest.approx((math.cos(math.pi / 2), 1.0, 1.0), abs=2**-24)  # phi = pi, theta = 0, exp 1
     direction = tuple(node.inputs["Light 0 Direction"].default_value)
     assert direction == pytest.approx((0.0, 0.0, -1.0), abs=1e-6)  # its normal: -Z, unrotated
+
+
+def test_shading_from_lights_given_names_the_area_approximation_too(empty_scene):
+    import bpy
+
+    from source_phong_addon.blender.importer import import_vmt
+
+    obj = bpy.data.objects.new("panel", bpy.data.lights.new("panel", "AREA"))
+    empty_scene.collection.objects.link(obj)
+    point = bpy.data.objects.new("bulb", bpy.data.lights.new("bulb", "POINT"))
+    empty_scene.collection.objects.link(point)
+    warnings = import_vmt(RIM, lights=[point, obj]).warnings  # as the panel and shading pass them
+    assert [w.split(" (")[0] for w in warnings if "approximated" in w] == ["light 'panel'"]

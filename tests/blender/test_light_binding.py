@@ -86,6 +86,5 @@ def test_more_than_four_and_area_lights_are_reported(addon, empty_scene):
     assert "Light 4 Color" not in node.inputs
     text = "\n".join(result.warnings)
     assert "'p4' is left out: the engine feeds at most 4 lights" in text  # the farthest, weakest one
-    assert "'panel' (area) is approximated by the engine's spot" in text
     assert "'panel' is left out: the engine feeds at most 4 lights" in text
     assert [result.material.source_phong.light_0, result.material.source_phong.light_3] == [lights[0], lights[3]]
