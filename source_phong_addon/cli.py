@@ -18,7 +18,6 @@ import math
 import os
 import signal
 import sys
-import threading
 from collections.abc import Iterator, Sequence
 from typing import IO, Any
 
@@ -43,9 +42,10 @@ class Terminated(BaseException):
 
 def _on_sigterm(signum, frame) -> None:  # the signal handler signature
     if _in_blender_handler(frame):
-        # Blender catches what its handlers raise and prints a traceback: the signal is sent
-        # again once the handler has returned (a handler runs for milliseconds).
-        threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+        # Blender catches what its handlers raise and prints a traceback: raise once the handler
+        # has returned (a handler runs for milliseconds), from an alarm, without a thread.
+        signal.signal(signal.SIGALRM, _on_sigterm)
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
         return
     raise Terminated()
 
@@ -255,9 +255,13 @@ def run() -> None:
 
 def exit_process(code: int) -> None:
     """Exit the process with ``code``. bpy 4.2 as a module segfaults in its exit teardown once a
-    Python class was registered, turning a good run into exit 139: leave before that teardown."""
+    Python class was registered, turning a good run into exit 139: leave before that teardown
+    (and after an interruption on every version)."""
     bpy = sys.modules.get("bpy")
-    if bpy is not None and tuple(bpy.app.version) < (4, 3, 0):
+    # An interrupted run leaves Blender mid-operation (e.g. inside read_factory_settings), where
+    # bpy 4.5's exit teardown was seen to hang: our own clean-up ran in ``finally`` blocks already.
+    interrupted = code in (EXIT_SIGINT, EXIT_SIGTERM)
+    if bpy is not None and (interrupted or tuple(bpy.app.version) < (4, 3, 0)):
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
