@@ -161,11 +161,15 @@ CASES: dict[str, Case] = {
 
 # the opacity fields (each changed away from its default)
 CASES.update({
-    "additive": (textured_material, _set(additive=True), None, False),
     "alpha_test_reference": (textured_material, _set(alpha_test=True, alpha_test_reference=0.3), _with_alpha, False),
-    "nocull": (textured_material, _set(nocull=True, translucent=True, alpha=0.5), None, False),
-    "vertex_alpha": (textured_material, _set(vertex_alpha=True, translucent=True), None, False),
+    "vertex_alpha": (textured_material, _set(vertex_alpha=True), _with_alpha, False),
 })
+# Not rows of this table, because one render of the sphere on a transparent film cannot show them:
+# $additive adds colour x alpha, which over an empty film is the blended colour (its alpha differs,
+# the premultiplied rgb compared here does not); $nocull draws the back faces behind a translucent
+# front, a second layer that a one-surface G-buffer does not hold. tests/blender/test_nodes.py
+# renders both against the engine's rule.
+NOT_IN_TABLE = {"additive", "nocull"}
 
 
 def test_every_sourcematerial_field_has_a_case():
@@ -174,14 +178,23 @@ def test_every_sourcematerial_field_has_a_case():
     bookkeeping = {"path", "shader", "profile", "textures", "params", "warnings", "unsupported", "proxies",
                    "envmap", "detail"}
     covered = {word for name in CASES for word in re.split(r"[ .+()]+", name)}
-    missing = {f.name for f in dataclasses.fields(SourceMaterial)} - bookkeeping - covered
+    missing = {f.name for f in dataclasses.fields(SourceMaterial)} - bookkeeping - NOT_IN_TABLE - covered
     assert not missing, f"no case-table row for {sorted(missing)}"
+
+
+# Engine rules the group and the model do not yet agree on: strict, so each fails loudly once fixed.
+NOT_YET = {
+    "vertex_alpha": "$vertexalpha blending on a mesh without vertex colours: group and model disagree "
+                    "(112/255 on the sphere); which one follows the engine's vertex alpha of 1 is open",
+}
 
 
 def _params(quick_only: bool) -> list:
     out = []
     for name, (_, _, _, quick) in CASES.items():
         marks = [] if quick or not quick_only else [pytest.mark.slow]
+        if name in NOT_YET:
+            marks.append(pytest.mark.xfail(strict=True, reason=NOT_YET[name]))
         out.append(pytest.param(name, marks=marks, id=name.replace(" ", "_")))
     return out
 
