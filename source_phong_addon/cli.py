@@ -41,25 +41,31 @@ class Terminated(BaseException):
 
 
 def _on_sigterm(signum, frame) -> None:  # the signal handler signature
-    if _in_blender_handler(frame):
-        # Blender catches what its handlers raise and prints a traceback: raise once the handler
-        # has returned (a handler runs for milliseconds), from an alarm, without a thread.
+    if os.environ.get(WORKER_ENV):
+        # a --jobs worker: its part file is the parent's to discard, so nothing needs unwinding
+        os._exit(EXIT_SIGTERM)
+    if _in_blender_code(frame):
+        # Blender catches what Python code it calls raises (handlers, class registration) and
+        # prints a traceback: raise once it has returned, from an alarm, without a thread.
         signal.signal(signal.SIGALRM, _on_sigterm)
         signal.setitimer(signal.ITIMER_REAL, 0.05)
         return
     raise Terminated()
 
 
-def _in_blender_handler(frame: Any) -> bool:
-    """Whether ``frame`` runs inside a function of ``bpy.app.handlers`` (or one it called)."""
+def _in_blender_code(frame: Any) -> bool:
+    """Whether ``frame`` runs inside Python that Blender called: its own scripts (add-on
+    registration, operators' Python) or a function of ``bpy.app.handlers``."""
     bpy = sys.modules.get("bpy")
-    handlers = getattr(getattr(bpy, "app", None), "handlers", None)
-    if handlers is None:
+    if bpy is None:
         return False
+    # bpy's Python package is <scripts>/modules/bpy: every script Blender ships is under <scripts>
+    root = os.path.dirname(os.path.dirname(os.path.dirname(getattr(bpy, "__file__", None) or ""))) + os.sep
+    handlers = getattr(getattr(bpy, "app", None), "handlers", None)
     codes = {getattr(h, "__code__", None) for name in dir(handlers)
-             if isinstance(lst := getattr(handlers, name, None), list) for h in lst}
+             if isinstance(lst := getattr(handlers, name, None), list) for h in lst} if handlers else set()
     while frame is not None:
-        if frame.f_code in codes:
+        if frame.f_code in codes or (root != os.sep and frame.f_code.co_filename.startswith(root)):
             return True
         frame = frame.f_back
     return False

@@ -289,3 +289,18 @@ def test_sigterm_inside_a_blender_handler_still_stops_cleanly(tmp_path):
     assert run.returncode == 143, run.stderr[-2000:]
     assert "Traceback" not in run.stderr and "terminated" in run.stderr, run.stderr[-2000:]
     assert not out.exists() and not list(tmp_path.glob(".library.blend.*"))
+
+
+def test_sigterm_inside_blender_s_own_python_is_recognised():
+    """Blender's own scripts (add-on registration, operator wrappers) count as Blender's code, where
+    a raised Terminated would be swallowed; this module's code does not."""
+    import sys
+
+    import bpy  # noqa: F401 - the check looks at bpy's location
+
+    from source_phong_addon import cli
+
+    scripts = __import__("addon_utils")
+    frame = type("F", (), {"f_code": scripts.reset_all.__code__, "f_back": None})()
+    assert cli._in_blender_code(frame)
+    assert not cli._in_blender_code(sys._getframe())
