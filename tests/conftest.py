@@ -84,6 +84,18 @@ def empty_scene():
     yield bpy.context.scene
 
 
+@pytest.fixture
+def addon(empty_scene):
+    """The add-on registered in a fresh empty scene (its operators, panel, preferences); unregistered after."""
+    import bpy
+
+    from source_phong_addon import register, unregister
+
+    register()
+    yield bpy
+    unregister()
+
+
 def _render(scene, engine: str, size: int, samples: int):
     """Render ``scene`` at size×size with the harness's comparison settings (harness.render.configure,
     blender_headless.md) and return the Combined pass as float32 (size, size, 4), row 0 at the top."""

@@ -5,21 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[2]
 RIM = REPO / "sample_vmts" / "materials" / "models" / "sample" / "rimlight.vmt"
-
-
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
 
 
 def _edit(mat):

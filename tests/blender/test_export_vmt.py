@@ -7,7 +7,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from source_phong_addon.core.keyvalues import decode
 from source_phong_addon.core.vmt_writer import color_error_bound
@@ -112,17 +111,6 @@ def test_an_unedited_export_is_the_original_text_and_only_edits_change_it(empty_
     after = (tmp_path / "edited.vmt").read_text().splitlines()
     changed = [(a, b) for a, b in zip(before, after, strict=True) if a != b]
     assert len(changed) == 1 and "$phongboost" in changed[0][1].lower() and '"2"' in changed[0][1]
-
-
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
 
 
 def test_export_operator_writes_the_edit(addon, tmp_path):

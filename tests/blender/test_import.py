@@ -16,17 +16,6 @@ SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models" / "sample"
 SAMPLES = sorted(SAMPLE_DIR.rglob("*.vmt"))
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def test_operator_imports_every_sample_and_reuses_materials(addon, empty_scene):
     bpy = addon
     assert len(SAMPLES) >= 8

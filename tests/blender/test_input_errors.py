@@ -14,17 +14,6 @@ REPO = Path(__file__).resolve().parents[2]
 CASES = ["readme", "vtf", "garbage", "prose", "empty", "no extension", "missing", "empty folder"]
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def _imported(bpy) -> list:
     return [m for m in bpy.data.materials if "source_phong_vmt" in m]
 

@@ -11,17 +11,6 @@ REPO = Path(__file__).resolve().parents[2]
 RIM = REPO / "sample_vmts" / "materials" / "models" / "sample" / "rimlight.vmt"
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def _light(bpy, scene, name, kind="POINT", energy=100.0, location=(0, 0, 3)):
     obj = bpy.data.objects.new(name, bpy.data.lights.new(name, kind))
     obj.data.energy = energy

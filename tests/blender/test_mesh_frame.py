@@ -198,17 +198,6 @@ def test_use_engine_frame_switches_a_built_material(empty_scene):
     assert not use_engine_frame(mat)  # once
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def test_the_operator_writes_the_frame_and_switches_the_materials(addon):
     from source_phong_addon.blender.mesh_frame import has_engine_frame
     from source_phong_addon.blender.nodes import build_material

@@ -21,17 +21,6 @@ SAMPLE_ROOT = REPO / "sample_vmts" / "materials" / "models" / "sample"
 CORPUS = Path(os.environ.get("SOURCE_PHONG_CORPUS", REPO.parent / "shared" / "corpus" / "vmt"))
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def _value(v):
     try:
         return [round(float(x), 7) for x in v]

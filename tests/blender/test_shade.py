@@ -14,17 +14,6 @@ REPO = Path(__file__).resolve().parents[2]
 SAMPLE_DIR = REPO / "sample_vmts" / "materials" / "models" / "sample"
 
 
-@pytest.fixture
-def addon(empty_scene):
-    import bpy
-
-    from source_phong_addon import register, unregister
-
-    register()
-    yield bpy
-    unregister()
-
-
 def _mesh_with_slots(bpy, scene, name, materials):
     obj = bpy.data.objects.new(name, bpy.data.meshes.new(name))
     scene.collection.objects.link(obj)
